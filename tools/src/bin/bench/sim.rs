@@ -1,0 +1,5 @@
+//! (in progress)
+
+pub fn run() -> anyhow::Result<()> {
+    anyhow::bail!("not implemented yet")
+}

@@ -1,0 +1,1 @@
+//! Shared helpers for the epuckd benchmark and experiment binaries.
