@@ -1,1 +1,24 @@
-//! (in progress)
+//! The daemon: the 192 ms AIS loop on a real robot or the simulator (paper §5, §6.4).
+//!
+//! * [`config`] — the `[daemon]` section and the layering of the command line over the file;
+//! * [`engine`] — the loop itself, generic over the robot link ([`io::RobotIo`]) and the
+//!   controller ([`io::Pilot`]); runs, reconnection, shutdown;
+//! * [`runs`] — run bookkeeping: T, C, q (eq 14), outcome, idiotypic difference rate;
+//! * [`telemetry`] — one JSON line per cycle;
+//! * [`state`] — the learned-state file (atomic save, load at start);
+//! * [`signals`] — SIGTERM/SIGINT/SIGUSR1;
+//! * [`notify`] — systemd READY/WATCHDOG/STATUS.
+
+pub mod config;
+pub mod engine;
+pub mod io;
+pub mod notify;
+pub mod runs;
+pub mod signals;
+pub mod state;
+pub mod telemetry;
+
+pub use config::{DaemonConfig, Endpoint, Pace, SystemKind, TransportKind};
+pub use engine::{Arena, Control, Daemon, DaemonError, LoopSettings, Report, RunStarts};
+pub use io::{LinkFault, Pilot, PilotStep, RobotIo};
+pub use runs::{Outcome, RunLimits, RunSummary, Totals};

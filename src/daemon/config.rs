@@ -1,0 +1,545 @@
+//! The `[daemon]` section of `epuckd.toml` and the layering of the command line over it.
+//!
+//! Precedence, lowest first: built-in defaults → the config file (`--config FILE`, else
+//! `config/epuckd.toml` in the working directory, else `/etc/epuckd/epuckd.toml`) → the
+//! command line. Relative paths inside a config file resolve against that file's directory
+//! (so `seeds = "seeds.json"` next to the file finds it); relative paths on the command line
+//! resolve against the working directory.
+
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use serde::{Deserialize, Serialize};
+
+use crate::frame::RobotModel;
+
+/// Which controller drives the robot (paper §6.4: the five systems compared).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum SystemKind {
+    /// Seeded, idiotypic effects (the paper's main system).
+    #[default]
+    Sie,
+    /// Seeded, reinforcement learning only.
+    Srl,
+    /// Unseeded (random antibody sets), idiotypic effects.
+    Uie,
+    /// Unseeded, reinforcement learning only.
+    Url,
+    /// The hand-designed controller (§3, §6.5).
+    Hdc,
+}
+
+impl SystemKind {
+    /// True for the systems seeded from the LTL antibody database (need a seeds file).
+    pub const fn is_seeded(self) -> bool {
+        matches!(self, SystemKind::Sie | SystemKind::Srl)
+    }
+
+    /// Lower-case name as on the command line.
+    pub const fn name(self) -> &'static str {
+        match self {
+            SystemKind::Sie => "sie",
+            SystemKind::Srl => "srl",
+            SystemKind::Uie => "uie",
+            SystemKind::Url => "url",
+            SystemKind::Hdc => "hdc",
+        }
+    }
+}
+
+/// How the daemon reaches its robot.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TransportKind {
+    /// A serial device: `/dev/rfcomm0` (Bluetooth) or a USB tty, 115200 8N1.
+    Serial,
+    /// e-puck2 WiFi over TCP (port 1000 by default).
+    Tcp,
+    /// The virtual robot on the built-in simulator over an in-memory loopback.
+    Sim,
+}
+
+/// What the loop does when a 192 ms deadline is missed (tokio `MissedTickBehavior`):
+/// never `Burst` — catch-up ticks would bunch commands together.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum MissedTick {
+    /// Skip the missed ticks and stay on the original 192 ms grid.
+    #[default]
+    Skip,
+    /// Restart the grid from the late tick.
+    Delay,
+}
+
+fn default_seeds() -> PathBuf {
+    PathBuf::from("seeds.json")
+}
+fn default_world() -> String {
+    "pen".to_owned()
+}
+const fn default_seed() -> u64 {
+    1
+}
+const fn default_period_ms() -> u64 {
+    192
+}
+const fn default_max_run_time_s() -> f64 {
+    4000.0
+}
+const fn default_max_collisions() -> u32 {
+    100
+}
+const fn default_collision_threshold() -> u16 {
+    2400
+}
+const fn default_rho() -> f64 {
+    8.0
+}
+const fn default_backoff_min_ms() -> u64 {
+    250
+}
+const fn default_backoff_max_ms() -> u64 {
+    8000
+}
+const fn default_tcp_port() -> u16 {
+    1000
+}
+
+/// The `[daemon]` section: everything the command line can set, plus the loop's knobs.
+///
+/// Every field has a default; unknown keys are rejected by name.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DaemonConfig {
+    /// Robot generation (`epuck1` | `epuck2`). Default: e-puck1 on serial and sim, e-puck2 on
+    /// TCP.
+    #[serde(default)]
+    pub robot: Option<RobotModel>,
+    /// Serial device path (implies `transport = "serial"`).
+    #[serde(default)]
+    pub port: Option<PathBuf>,
+    /// e-puck2 WiFi address `HOST[:PORT]` (implies `transport = "tcp"`).
+    #[serde(default)]
+    pub host: Option<String>,
+    /// Explicit transport; inferred from `port` / `host` when absent.
+    #[serde(default)]
+    pub transport: Option<TransportKind>,
+    /// The LTL antibody database (§5.1) used by the seeded systems.
+    #[serde(default = "default_seeds")]
+    pub seeds: PathBuf,
+    /// Which controller runs.
+    #[serde(default)]
+    pub system: SystemKind,
+    /// Simulator world: a built-in name (`pen`, `world3`, ...) or a TOML file (sim only).
+    #[serde(default = "default_world")]
+    pub world: String,
+    /// Seed of every random choice (controller, simulator placements).
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+    /// One JSON line per cycle to this file, or `-` for stdout. Off when absent.
+    #[serde(default)]
+    pub telemetry: Option<PathBuf>,
+    /// Learned-state file: loaded at start when present, saved after each run and on exit.
+    #[serde(default)]
+    pub state: Option<PathBuf>,
+    /// Stop after this many runs (absent: until stopped).
+    #[serde(default)]
+    pub runs: Option<u32>,
+    /// Sim only: simulated seconds per real second (absent: 1, real time).
+    #[serde(default)]
+    pub speed: Option<f64>,
+    /// Sim only: virtual time, as fast as possible.
+    #[serde(default)]
+    pub fast: bool,
+    /// Control period in ms (paper: 192).
+    #[serde(default = "default_period_ms")]
+    pub period_ms: u64,
+    /// Missed-deadline policy of the loop timer.
+    #[serde(default)]
+    pub missed_tick: MissedTick,
+    /// A run fails when it lasts longer than this (§6.4: 4000 s).
+    #[serde(default = "default_max_run_time_s")]
+    pub max_run_time_s: f64,
+    /// A run fails when it reaches this many collisions (§6.4: 100).
+    #[serde(default = "default_max_collisions")]
+    pub max_collisions: u32,
+    /// A collision is a rising edge of max(IR) ≥ this value (algorithm-notes §10 #9: 2400).
+    #[serde(default = "default_collision_threshold")]
+    pub collision_threshold: u16,
+    /// Weight of collisions in the solution quality q = (T + ρC)/2 (eq 14: ρ = 8).
+    #[serde(default = "default_rho")]
+    pub rho: f64,
+    /// Hardware: also start the next run once the target has been out of view this long
+    /// after a success (the experimenter moved the robot). Absent: SIGUSR1 only.
+    #[serde(default)]
+    pub out_of_view_next_run_s: Option<f64>,
+    /// First reconnect delay after a link fault, doubled per failure.
+    #[serde(default = "default_backoff_min_ms")]
+    pub reconnect_backoff_min_ms: u64,
+    /// Longest reconnect delay.
+    #[serde(default = "default_backoff_max_ms")]
+    pub reconnect_backoff_max_ms: u64,
+    /// TCP port when `host` has none (e-puck2 WiFi: 1000).
+    #[serde(default = "default_tcp_port")]
+    pub tcp_port: u16,
+}
+
+impl Default for DaemonConfig {
+    fn default() -> Self {
+        DaemonConfig {
+            robot: None,
+            port: None,
+            host: None,
+            transport: None,
+            seeds: default_seeds(),
+            system: SystemKind::default(),
+            world: default_world(),
+            seed: default_seed(),
+            telemetry: None,
+            state: None,
+            runs: None,
+            speed: None,
+            fast: false,
+            period_ms: default_period_ms(),
+            missed_tick: MissedTick::default(),
+            max_run_time_s: default_max_run_time_s(),
+            max_collisions: default_max_collisions(),
+            collision_threshold: default_collision_threshold(),
+            rho: default_rho(),
+            out_of_view_next_run_s: None,
+            reconnect_backoff_min_ms: default_backoff_min_ms(),
+            reconnect_backoff_max_ms: default_backoff_max_ms(),
+            tcp_port: default_tcp_port(),
+        }
+    }
+}
+
+/// A `[daemon]` value that is well-formed TOML but unusable.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("daemon.{field}: {message}")]
+pub struct InvalidDaemonConfig {
+    /// The offending key.
+    pub field: &'static str,
+    /// What is wrong with its value.
+    pub message: String,
+}
+
+fn invalid(field: &'static str, message: impl Into<String>) -> InvalidDaemonConfig {
+    InvalidDaemonConfig {
+        field,
+        message: message.into(),
+    }
+}
+
+/// Where the daemon's robot is, resolved from `transport` / `port` / `host`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Endpoint {
+    /// A serial device.
+    Serial(PathBuf),
+    /// A TCP address `host:port`.
+    Tcp(String),
+    /// The built-in simulator.
+    Sim,
+}
+
+/// How simulated time relates to real time (sim only).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Pace {
+    /// Real time scaled by this factor (1.0 = real time).
+    Speed(f64),
+    /// Virtual time, as fast as possible (tokio paused clock).
+    Fast,
+}
+
+impl DaemonConfig {
+    /// Resolve relative paths against `base` (the config file's directory).
+    pub fn resolve_paths(&mut self, base: &Path) {
+        let fix = |p: &mut PathBuf| {
+            if p.is_relative() && p.as_os_str() != "-" {
+                *p = base.join(&*p);
+            }
+        };
+        fix(&mut self.seeds);
+        if let Some(p) = self.port.as_mut() {
+            fix(p);
+        }
+        if let Some(p) = self.telemetry.as_mut() {
+            fix(p);
+        }
+        if let Some(p) = self.state.as_mut() {
+            fix(p);
+        }
+        if self.world.ends_with(".toml") {
+            let mut w = PathBuf::from(&self.world);
+            fix(&mut w);
+            self.world = w.to_string_lossy().into_owned();
+        }
+    }
+
+    /// The robot endpoint; exactly one of `port`, `host`, `transport = "sim"` must be given.
+    pub fn endpoint(&self) -> Result<Endpoint, InvalidDaemonConfig> {
+        match (&self.transport, &self.port, &self.host) {
+            (Some(TransportKind::Sim), None, None) => Ok(Endpoint::Sim),
+            (Some(TransportKind::Serial) | None, Some(p), None) => Ok(Endpoint::Serial(p.clone())),
+            (Some(TransportKind::Tcp) | None, None, Some(h)) => {
+                if h.is_empty() {
+                    return Err(invalid("host", "empty host"));
+                }
+                let has_port = h
+                    .rsplit_once(':')
+                    .is_some_and(|(_, p)| !p.is_empty() && p.bytes().all(|b| b.is_ascii_digit()));
+                Ok(Endpoint::Tcp(if has_port {
+                    h.clone()
+                } else {
+                    format!("{h}:{}", self.tcp_port)
+                }))
+            }
+            (None, None, None) => Err(invalid(
+                "transport",
+                "no robot given: use --port PATH, --host HOST[:PORT] or --transport sim",
+            )),
+            (Some(TransportKind::Serial), None, _) => {
+                Err(invalid("port", "transport \"serial\" needs a port"))
+            }
+            (Some(TransportKind::Tcp), _, None) => {
+                Err(invalid("host", "transport \"tcp\" needs a host"))
+            }
+            _ => Err(invalid(
+                "transport",
+                "give only one of port, host and transport = \"sim\"",
+            )),
+        }
+    }
+
+    /// The robot model, defaulted per endpoint (serial and sim: e-puck1; TCP: e-puck2).
+    pub fn robot_model(&self, endpoint: &Endpoint) -> RobotModel {
+        self.robot.unwrap_or(match endpoint {
+            Endpoint::Tcp(_) => RobotModel::Epuck2,
+            _ => RobotModel::Epuck1,
+        })
+    }
+
+    /// The sim pace from `speed` / `fast`.
+    pub fn pace(&self) -> Result<Pace, InvalidDaemonConfig> {
+        match (self.fast, self.speed) {
+            (true, Some(_)) => Err(invalid("speed", "give either speed or fast, not both")),
+            (true, None) => Ok(Pace::Fast),
+            (false, None) => Ok(Pace::Speed(1.0)),
+            (false, Some(x)) if x.is_finite() && x > 0.0 && x <= 1000.0 => Ok(Pace::Speed(x)),
+            (false, Some(x)) => Err(invalid(
+                "speed",
+                format!("{x} is not a speed factor in (0, 1000]"),
+            )),
+        }
+    }
+
+    /// The control period.
+    pub fn period(&self) -> Duration {
+        Duration::from_millis(self.period_ms)
+    }
+
+    /// Check every value; the first problem names its field.
+    pub fn validate(&self) -> Result<(), InvalidDaemonConfig> {
+        let endpoint = self.endpoint()?;
+        if endpoint != Endpoint::Sim && (self.fast || self.speed.is_some()) {
+            return Err(invalid(
+                if self.fast { "fast" } else { "speed" },
+                "only the sim transport can change the pace of time",
+            ));
+        }
+        self.pace()?;
+        if !(10..=10_000).contains(&self.period_ms) {
+            return Err(invalid(
+                "period_ms",
+                format!("{} is outside 10..=10000", self.period_ms),
+            ));
+        }
+        if !(self.max_run_time_s.is_finite() && self.max_run_time_s > 0.0) {
+            return Err(invalid(
+                "max_run_time_s",
+                format!("{} is not a positive time", self.max_run_time_s),
+            ));
+        }
+        if self.max_collisions == 0 {
+            return Err(invalid("max_collisions", "must be at least 1"));
+        }
+        if !(self.rho.is_finite() && self.rho >= 0.0) {
+            return Err(invalid("rho", format!("{} is not ≥ 0", self.rho)));
+        }
+        if self.runs == Some(0) {
+            return Err(invalid("runs", "must be at least 1"));
+        }
+        if let Some(s) = self.out_of_view_next_run_s
+            && !(s.is_finite() && s > 0.0)
+        {
+            return Err(invalid(
+                "out_of_view_next_run_s",
+                format!("{s} is not a positive time"),
+            ));
+        }
+        if self.reconnect_backoff_min_ms == 0
+            || self.reconnect_backoff_max_ms < self.reconnect_backoff_min_ms
+        {
+            return Err(invalid(
+                "reconnect_backoff_max_ms",
+                "need 0 < reconnect_backoff_min_ms <= reconnect_backoff_max_ms",
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Where to look for the config file when `--config` is not given: `config/epuckd.toml`
+/// (a checkout), then `/etc/epuckd/epuckd.toml` (installed). `None`: built-in defaults.
+pub fn default_config_path() -> Option<PathBuf> {
+    [
+        PathBuf::from("config/epuckd.toml"),
+        PathBuf::from("/etc/epuckd/epuckd.toml"),
+    ]
+    .into_iter()
+    .find(|p| p.is_file())
+}
+
+/// Turn a TOML deserialisation error into one line: `FILE:LINE:COL: section.key: message`.
+pub fn toml_error_line(file: &Path, src: &str, err: &toml::de::Error) -> String {
+    let msg = err.message().replace('\n', " ");
+    let Some(span) = err.span() else {
+        return format!("{}: {msg}", file.display());
+    };
+    let start = span.start.min(src.len());
+    let before = &src[..start];
+    let line_no = before.matches('\n').count() + 1;
+    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+    let col = start - line_start + 1;
+    let line_text = src[line_start..].lines().next().unwrap_or("");
+    // The key on that line (if it is `key = value`) and the table header above it.
+    let key = line_text
+        .split_once('=')
+        .map(|(k, _)| k.trim().trim_matches('"').to_owned())
+        .filter(|k| !k.is_empty() && !k.starts_with('['));
+    let section = before.lines().rev().find_map(|l| {
+        let l = l.trim();
+        (l.starts_with('[') && l.ends_with(']'))
+            .then(|| l.trim_matches(|c| c == '[' || c == ']').trim().to_owned())
+    });
+    let field = match (section, key) {
+        (Some(s), Some(k)) => format!("{s}.{k}: "),
+        (None, Some(k)) => format!("{k}: "),
+        _ => String::new(),
+    };
+    format!("{}:{line_no}:{col}: {field}{msg}", file.display())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(s: &str) -> Result<DaemonConfig, toml::de::Error> {
+        toml::from_str(s)
+    }
+
+    #[test]
+    fn defaults_are_the_paper_values() {
+        let c = parse("").unwrap();
+        assert_eq!(c, DaemonConfig::default());
+        assert_eq!(c.period(), Duration::from_millis(192));
+        assert_eq!(c.max_run_time_s, 4000.0);
+        assert_eq!(c.max_collisions, 100);
+        assert_eq!(c.rho, 8.0);
+        assert_eq!(c.collision_threshold, 2400);
+    }
+
+    #[test]
+    fn unknown_key_is_named_with_file_and_line() {
+        let src = "[daemon]\nperiod_ms = 192\nperiodms = 5\n";
+        #[derive(Debug, Deserialize)]
+        #[serde(deny_unknown_fields)]
+        #[allow(dead_code)]
+        struct F {
+            daemon: DaemonConfig,
+        }
+        let e = toml::from_str::<F>(src).unwrap_err();
+        let line = toml_error_line(Path::new("x.toml"), src, &e);
+        assert!(line.starts_with("x.toml:3:1: daemon.periodms: "), "{line}");
+        assert!(line.contains("unknown field"), "{line}");
+        assert!(!line.contains('\n'));
+    }
+
+    #[test]
+    fn wrong_type_is_named() {
+        let src = "[daemon]\nperiod_ms = \"fast\"\n";
+        #[derive(Debug, Deserialize)]
+        #[allow(dead_code)]
+        struct F {
+            daemon: DaemonConfig,
+        }
+        let e = toml::from_str::<F>(src).unwrap_err();
+        let line = toml_error_line(Path::new("x.toml"), src, &e);
+        assert!(line.starts_with("x.toml:2:"), "{line}");
+        assert!(line.contains("daemon.period_ms"), "{line}");
+    }
+
+    #[test]
+    fn endpoint_resolution() {
+        let mut c = DaemonConfig::default();
+        assert_eq!(c.endpoint().unwrap_err().field, "transport");
+        c.transport = Some(TransportKind::Sim);
+        assert_eq!(c.endpoint().unwrap(), Endpoint::Sim);
+        assert_eq!(c.robot_model(&Endpoint::Sim), RobotModel::Epuck1);
+        c.transport = None;
+        c.host = Some("10.0.0.2".into());
+        let e = c.endpoint().unwrap();
+        assert_eq!(e, Endpoint::Tcp("10.0.0.2:1000".into()));
+        assert_eq!(c.robot_model(&e), RobotModel::Epuck2);
+        c.host = Some("10.0.0.2:2000".into());
+        assert_eq!(c.endpoint().unwrap(), Endpoint::Tcp("10.0.0.2:2000".into()));
+        c.port = Some("/dev/rfcomm0".into());
+        assert_eq!(c.endpoint().unwrap_err().field, "transport");
+        c.host = None;
+        assert_eq!(
+            c.endpoint().unwrap(),
+            Endpoint::Serial("/dev/rfcomm0".into())
+        );
+    }
+
+    #[test]
+    fn validation_names_the_field() {
+        let mut c = DaemonConfig {
+            transport: Some(TransportKind::Sim),
+            ..DaemonConfig::default()
+        };
+        c.validate().unwrap();
+        c.speed = Some(0.0);
+        assert_eq!(c.validate().unwrap_err().field, "speed");
+        c.speed = Some(10.0);
+        c.validate().unwrap();
+        assert_eq!(c.pace().unwrap(), Pace::Speed(10.0));
+        c.fast = true;
+        assert_eq!(c.validate().unwrap_err().field, "speed");
+        c.speed = None;
+        assert_eq!(c.pace().unwrap(), Pace::Fast);
+        c.period_ms = 1;
+        assert_eq!(c.validate().unwrap_err().field, "period_ms");
+        let c = DaemonConfig {
+            port: Some("/dev/ttyUSB0".into()),
+            fast: true,
+            ..DaemonConfig::default()
+        };
+        assert_eq!(c.validate().unwrap_err().field, "fast");
+    }
+
+    #[test]
+    fn paths_resolve_against_the_config_dir() {
+        let mut c = DaemonConfig {
+            telemetry: Some("-".into()),
+            state: Some("/var/lib/epuckd/state.json".into()),
+            ..DaemonConfig::default()
+        };
+        c.resolve_paths(Path::new("/etc/epuckd"));
+        assert_eq!(c.seeds, PathBuf::from("/etc/epuckd/seeds.json"));
+        assert_eq!(c.telemetry, Some(PathBuf::from("-")));
+        assert_eq!(c.state, Some(PathBuf::from("/var/lib/epuckd/state.json")));
+        assert_eq!(c.world, "pen");
+    }
+}
