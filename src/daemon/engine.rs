@@ -402,6 +402,7 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
                         }
                         self.finish_run(&tracker, outcome);
                         if self.runs_done() {
+                            phase = Phase::Waiting { out_since: None };
                             break 'main;
                         }
                         match &mut self.starts {
@@ -477,5 +478,338 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
         saved?;
         self.report.totals = self.totals.clone();
         Ok(self.report)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::sync::{Arc, Mutex};
+
+    use super::*;
+    use crate::daemon::io::PilotStep;
+    use crate::frame::SensorFrame;
+
+    #[derive(Debug, Clone, PartialEq)]
+    enum Wire {
+        Sense(SensorRequest),
+        Actuate(WheelCommand),
+        Reconnect(bool),
+        Close,
+    }
+
+    #[derive(Clone, Default)]
+    struct FakeRobot {
+        log: Arc<Mutex<Vec<Wire>>>,
+        /// Fail the n-th sense (0-based) and the next `reconnect_failures` reconnects.
+        fail_sense_at: Option<usize>,
+        reconnect_failures: usize,
+        senses: usize,
+        prox_senses: usize,
+    }
+
+    impl RobotIo for FakeRobot {
+        async fn sense(&mut self, req: SensorRequest) -> Result<SensorFrame, LinkFault> {
+            let n = self.senses;
+            self.senses += 1;
+            tokio::time::sleep(Duration::from_millis(10)).await;
+            if self.fail_sense_at == Some(n) {
+                return Err(LinkFault::new("robot went away"));
+            }
+            self.log.lock().unwrap().push(Wire::Sense(req));
+            let k = self.prox_senses;
+            if req.proximity {
+                self.prox_senses += 1;
+            }
+            Ok(SensorFrame {
+                proximity: [if k % 10 == 5 { 3000 } else { 10 }; 8],
+                image: req.camera.then(Default::default),
+                ..SensorFrame::default()
+            })
+        }
+        async fn actuate(&mut self, cmd: WheelCommand) -> Result<(), LinkFault> {
+            self.log.lock().unwrap().push(Wire::Actuate(cmd));
+            Ok(())
+        }
+        async fn reconnect(&mut self) -> Result<(), LinkFault> {
+            let ok = self.reconnect_failures == 0;
+            self.log.lock().unwrap().push(Wire::Reconnect(ok));
+            if ok {
+                // A real session sends a stop first.
+                self.log
+                    .lock()
+                    .unwrap()
+                    .push(Wire::Actuate(WheelCommand::STOP));
+                Ok(())
+            } else {
+                self.reconnect_failures -= 1;
+                Err(LinkFault::new("no robot"))
+            }
+        }
+        async fn close(&mut self) -> Result<(), LinkFault> {
+            self.log.lock().unwrap().push(Wire::Close);
+            Ok(())
+        }
+    }
+
+    /// Finds the target after `find_after` steps in each run; "learns" a counter.
+    struct FakePilot {
+        find_after: Option<u64>,
+        steps_in_run: u64,
+        learned: u64,
+        runs_begun: u32,
+    }
+
+    impl Pilot for FakePilot {
+        fn plan(&mut self) -> SensorRequest {
+            SensorRequest::PROXIMITY
+        }
+        fn wants_camera(&mut self, frame: &SensorFrame) -> bool {
+            frame.proximity[0] < 250
+        }
+        fn step(&mut self, _frame: &SensorFrame) -> PilotStep {
+            self.steps_in_run += 1;
+            self.learned += 1;
+            PilotStep {
+                command: WheelCommand::speeds(300, 300),
+                found: self.find_after.is_some_and(|n| self.steps_in_run >= n),
+                alpha: Some(0),
+                beta: Some((self.learned % 5 == 0) as u8),
+                ..PilotStep::default()
+            }
+        }
+        fn target_in_view(&self, _frame: &SensorFrame) -> bool {
+            false
+        }
+        fn begin_run(&mut self) {
+            self.steps_in_run = 0;
+            self.runs_begun += 1;
+        }
+        fn snapshot(&self) -> serde_json::Value {
+            serde_json::json!({ "learned": self.learned })
+        }
+        fn restore(&mut self, state: serde_json::Value) -> Result<(), String> {
+            self.learned = state["learned"].as_u64().ok_or("no learned")?;
+            Ok(())
+        }
+    }
+
+    struct FakeArena {
+        start: Instant,
+        nexts: Arc<Mutex<u32>>,
+    }
+
+    impl Arena for FakeArena {
+        fn run_time(&self) -> Duration {
+            self.start.elapsed()
+        }
+        fn next_run(&mut self) {
+            self.start = Instant::now();
+            *self.nexts.lock().unwrap() += 1;
+        }
+    }
+
+    fn settings(runs: Option<u32>, state_path: Option<PathBuf>) -> LoopSettings {
+        LoopSettings {
+            tick: Duration::from_millis(192),
+            missed_tick: MissedTick::Skip,
+            limits: RunLimits::default(),
+            runs,
+            backoff_min: Duration::from_millis(250),
+            backoff_max: Duration::from_secs(8),
+            system: SystemKind::Sie,
+            state_path,
+        }
+    }
+
+    fn pilot(find_after: Option<u64>) -> FakePilot {
+        FakePilot {
+            find_after,
+            steps_in_run: 0,
+            learned: 0,
+            runs_begun: 0,
+        }
+    }
+
+    fn daemon(
+        s: LoopSettings,
+        p: FakePilot,
+        r: FakeRobot,
+        starts: RunStarts,
+    ) -> Daemon<FakePilot, FakeRobot> {
+        Daemon::new(
+            s,
+            p,
+            r,
+            starts,
+            Telemetry::off(),
+            Notifier::disabled(),
+            Box::new(std::io::sink()),
+        )
+    }
+
+    #[tokio::test(start_paused = true)]
+    async fn automatic_runs_end_with_stop_and_close() {
+        let robot = FakeRobot::default();
+        let log = robot.log.clone();
+        let nexts = Arc::new(Mutex::new(0));
+        let arena = FakeArena {
+            start: Instant::now(),
+            nexts: nexts.clone(),
+        };
+        let (_tx, rx) = mpsc::unbounded_channel();
+        let d = daemon(
+            settings(Some(3), None),
+            pilot(Some(20)),
+            robot,
+            RunStarts::Automatic(Box::new(arena)),
+        );
+        let report = d.run(rx).await.unwrap();
+        assert_eq!(report.summaries.len(), 3);
+        for (i, s) in report.summaries.iter().enumerate() {
+            assert_eq!(s.run, i as u32 + 1);
+            assert_eq!(s.outcome, Outcome::Found);
+            assert_eq!(s.cycles, 20);
+            assert_eq!(
+                s.collisions, 2,
+                "prox spikes at senses 5 and 15 of each run"
+            );
+        }
+        assert_eq!(report.totals.found, 3);
+        assert_eq!(*nexts.lock().unwrap(), 2);
+        let log = log.lock().unwrap();
+        assert_eq!(log.last(), Some(&Wire::Close));
+        assert_eq!(log[log.len() - 2], Wire::Actuate(WheelCommand::STOP));
+        // The camera follow-up only when the IR showed no obstacle.
+        assert!(log.contains(&Wire::Sense(SensorRequest::CAMERA)));
+        let spikes = log
+            .windows(2)
+            .filter(|w| {
+                w[0] == Wire::Sense(SensorRequest::PROXIMITY)
+                    && w[1] != Wire::Sense(SensorRequest::CAMERA)
+            })
+            .count();
+        assert_eq!(spikes, 6);
+    }
+
+    #[tokio::test(start_paused = true)]
+    async fn shutdown_mid_run_stops_the_robot_last() {
+        let robot = FakeRobot::default();
+        let log = robot.log.clone();
+        let (tx, rx) = mpsc::unbounded_channel();
+        let d = daemon(
+            settings(None, None),
+            pilot(None),
+            robot,
+            RunStarts::Manual { out_of_view: None },
+        );
+        let h = tokio::spawn(d.run(rx));
+        tokio::time::sleep(Duration::from_secs(10)).await;
+        tx.send(Control::Shutdown).unwrap();
+        let report = h.await.unwrap().unwrap();
+        assert_eq!(report.summaries.len(), 1);
+        assert_eq!(report.summaries[0].outcome, Outcome::Interrupted);
+        assert_eq!(report.totals.runs, 0);
+        let log = log.lock().unwrap();
+        assert_eq!(log.last(), Some(&Wire::Close));
+        // Cycles at 0, 192, ... 9984 ms: 53 of them.
+        assert_eq!(report.summaries[0].cycles, 53);
+        assert_eq!(report.missed_ticks, 0);
+    }
+
+    #[tokio::test(start_paused = true)]
+    async fn link_fault_reconnects_with_backoff_and_carries_on() {
+        let robot = FakeRobot {
+            fail_sense_at: Some(30),
+            reconnect_failures: 2,
+            ..FakeRobot::default()
+        };
+        let log = robot.log.clone();
+        let (_tx, rx) = mpsc::unbounded_channel();
+        let d = daemon(
+            settings(Some(1), None),
+            pilot(Some(50)),
+            robot,
+            RunStarts::Manual { out_of_view: None },
+        );
+        let report = d.run(rx).await.unwrap();
+        let s = &report.summaries[0];
+        assert_eq!(s.outcome, Outcome::Found);
+        assert_eq!(s.cycles, 50, "the same run continues after the reconnect");
+        assert_eq!(s.link_faults, 1);
+        assert_eq!(report.link_faults, 1);
+        let log = log.lock().unwrap();
+        let reconnects: Vec<_> = log
+            .iter()
+            .enumerate()
+            .filter(|(_, w)| matches!(w, Wire::Reconnect(_)))
+            .collect();
+        assert_eq!(reconnects.len(), 3);
+        let (i_ok, _) = reconnects[2];
+        assert_eq!(log[i_ok], Wire::Reconnect(true));
+        assert_eq!(log[i_ok + 1], Wire::Actuate(WheelCommand::STOP));
+        assert_eq!(log.last(), Some(&Wire::Close));
+    }
+
+    #[tokio::test(start_paused = true)]
+    async fn manual_next_run_on_sigusr1_and_state_saved() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("state.json");
+        let robot = FakeRobot::default();
+        let (tx, rx) = mpsc::unbounded_channel();
+        let d = daemon(
+            settings(Some(2), Some(path.clone())),
+            pilot(Some(10)),
+            robot.clone(),
+            RunStarts::Manual { out_of_view: None },
+        );
+        let h = tokio::spawn(d.run(rx));
+        tokio::time::sleep(Duration::from_secs(5)).await;
+        // Run 1 has ended; the daemon waits, the robot stopped.
+        let st = state::load(&path, SystemKind::Sie).unwrap().unwrap();
+        assert_eq!(st.runs_completed, 1);
+        assert_eq!(st.controller["learned"], 10);
+        assert_eq!(
+            robot.log.lock().unwrap().last(),
+            Some(&Wire::Actuate(WheelCommand::STOP))
+        );
+        tx.send(Control::NextRun).unwrap();
+        let report = h.await.unwrap().unwrap();
+        assert_eq!(report.summaries.len(), 2);
+        assert_eq!(report.summaries[1].run, 2);
+        let st = state::load(&path, SystemKind::Sie).unwrap().unwrap();
+        assert_eq!(st.runs_completed, 2);
+        assert_eq!(st.controller["learned"], 20);
+        assert_eq!(st.totals.found, 2);
+
+        // A restart resumes: run 3, the learned counter carries on.
+        let (_tx, rx) = mpsc::unbounded_channel();
+        let mut d = daemon(
+            settings(Some(1), Some(path.clone())),
+            pilot(Some(10)),
+            FakeRobot::default(),
+            RunStarts::Manual { out_of_view: None },
+        );
+        d.resume(st).unwrap();
+        let report = d.run(rx).await.unwrap();
+        assert_eq!(report.summaries[0].run, 3);
+        assert_eq!(report.totals.runs, 3);
+        let st = state::load(&path, SystemKind::Sie).unwrap().unwrap();
+        assert_eq!(st.controller["learned"], 30);
+    }
+
+    #[tokio::test(start_paused = true)]
+    async fn out_of_view_starts_the_next_run() {
+        let (_tx, rx) = mpsc::unbounded_channel();
+        let d = daemon(
+            settings(Some(2), None),
+            pilot(Some(10)),
+            FakeRobot::default(),
+            RunStarts::Manual {
+                out_of_view: Some(Duration::from_secs(3)),
+            },
+        );
+        let report = d.run(rx).await.unwrap();
+        assert_eq!(report.summaries.len(), 2);
+        assert!(report.summaries.iter().all(|s| s.outcome == Outcome::Found));
     }
 }
