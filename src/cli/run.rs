@@ -1,12 +1,284 @@
-//! (in progress)
+//! The default command: the daemon.
+//!
+//! `epuckd [--config FILE] [--robot epuck1|epuck2] [--port PATH | --host HOST[:PORT] |
+//! --transport sim] [--seeds FILE] [--system sie|srl|uie|url|hdc] [--world NAME|FILE]
+//! [--seed N] [--telemetry FILE|-] [--state FILE] [--runs N] [--fast | --speed X]`
 
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-/// Arguments.
-#[derive(Debug, clap::Args)]
-pub struct Args {}
+use anyhow::{Context, anyhow};
+use clap::ValueEnum;
 
-/// Entry point.
-pub fn main(_args: Args) -> anyhow::Result<ExitCode> {
-    anyhow::bail!("not implemented yet")
+use epuckd::daemon::config::{self as dconf, DaemonConfig, Pace, SystemKind, TransportKind};
+use epuckd::frame::RobotModel;
+
+/// Robot generation on the command line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum RobotArg {
+    /// e-puck1 (advanced sercom over Bluetooth / serial).
+    Epuck1,
+    /// e-puck2 (asercom2 over Bluetooth / USB, or WiFi with --host).
+    Epuck2,
+}
+
+/// Transport on the command line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum TransportArg {
+    /// A serial device (needs --port).
+    Serial,
+    /// e-puck2 WiFi (needs --host).
+    Tcp,
+    /// The virtual robot in the built-in simulator, over an in-memory loopback.
+    Sim,
+}
+
+/// System on the command line (paper §6.4).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum SystemArg {
+    /// Seeded, idiotypic.
+    Sie,
+    /// Seeded, RL only.
+    Srl,
+    /// Unseeded, idiotypic.
+    Uie,
+    /// Unseeded, RL only.
+    Url,
+    /// Hand-designed controller.
+    Hdc,
+}
+
+/// Run the 192 ms idiotypic AIS loop on a robot or on the built-in simulator.
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct Args {
+    /// Config file (default: config/epuckd.toml, else /etc/epuckd/epuckd.toml, else
+    /// built-in defaults). The command line overrides it.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Robot generation (default: epuck1 on serial and sim, epuck2 on --host).
+    #[arg(long, value_enum)]
+    pub robot: Option<RobotArg>,
+    /// Serial device of the robot, e.g. /dev/rfcomm0.
+    #[arg(long, value_name = "PATH", conflicts_with_all = ["host", "transport"])]
+    pub port: Option<PathBuf>,
+    /// e-puck2 WiFi address (port 1000 by default).
+    #[arg(long, value_name = "HOST[:PORT]", conflicts_with = "transport")]
+    pub host: Option<String>,
+    /// `sim`: the virtual robot on the built-in simulator.
+    #[arg(long, value_enum)]
+    pub transport: Option<TransportArg>,
+    /// LTL antibody database (default: the shipped config/seeds.json).
+    #[arg(long, value_name = "FILE")]
+    pub seeds: Option<PathBuf>,
+    /// Controller: seeded/unseeded × idiotypic/RL-only, or the hand-designed one.
+    #[arg(long, value_enum)]
+    pub system: Option<SystemArg>,
+    /// Simulator world: a built-in name (pen, world3, ...) or a world TOML file.
+    #[arg(long, value_name = "NAME|FILE")]
+    pub world: Option<String>,
+    /// Seed of every random choice.
+    #[arg(long, value_name = "N")]
+    pub seed: Option<u64>,
+    /// One JSON line per control cycle to FILE (appended), or `-` for stdout.
+    #[arg(long, value_name = "FILE|-")]
+    pub telemetry: Option<PathBuf>,
+    /// Learned-state file: loaded at start, saved after each run and on exit.
+    #[arg(long, value_name = "FILE")]
+    pub state: Option<PathBuf>,
+    /// Stop after N runs (default: until stopped).
+    #[arg(long, value_name = "N")]
+    pub runs: Option<u32>,
+    /// Sim only: virtual time, as fast as possible.
+    #[arg(long, conflicts_with = "speed")]
+    pub fast: bool,
+    /// Sim only: X simulated seconds per real second.
+    #[arg(long, value_name = "X", allow_negative_numbers = true)]
+    pub speed: Option<f64>,
+}
+
+/// A fully resolved daemon configuration and where it came from.
+#[derive(Debug, Clone)]
+pub struct Resolved {
+    /// The config file read, if any.
+    pub file: Option<PathBuf>,
+    /// The `[daemon]` section after the command line was applied.
+    pub daemon: DaemonConfig,
+    /// The whole file's TOML (other sections are the learning core's).
+    pub table: toml::Table,
+}
+
+/// Read the config file (if any) into its TOML table and `[daemon]` section.
+fn read_config_file(path: &Path) -> anyhow::Result<(toml::Table, DaemonConfig)> {
+    let src = std::fs::read_to_string(path).with_context(|| path.display().to_string())?;
+    let table: toml::Table =
+        toml::from_str(&src).map_err(|e| anyhow!(dconf::toml_error_line(path, &src, &e)))?;
+    // Only `[daemon]` here (without flatten, so errors keep line and column); the other
+    // sections belong to the learning core's `Config`.
+    #[derive(serde::Deserialize)]
+    struct Top {
+        #[serde(default)]
+        daemon: Option<DaemonConfig>,
+    }
+    let top: Top =
+        toml::from_str(&src).map_err(|e| anyhow!(dconf::toml_error_line(path, &src, &e)))?;
+    let mut daemon = top.daemon.unwrap_or_default();
+    let base = path.parent().unwrap_or(Path::new("."));
+    daemon.resolve_paths(if base.as_os_str().is_empty() {
+        Path::new(".")
+    } else {
+        base
+    });
+    Ok((table, daemon))
+}
+
+/// The command-line flag that sets a `[daemon]` field, when it was given.
+fn cli_flag(args: &Args, field: &str) -> Option<&'static str> {
+    let given = match field {
+        "robot" => args.robot.is_some(),
+        "port" => args.port.is_some(),
+        "host" => args.host.is_some(),
+        "transport" => args.transport.is_some(),
+        "seeds" => args.seeds.is_some(),
+        "system" => args.system.is_some(),
+        "world" => args.world.is_some(),
+        "seed" => args.seed.is_some(),
+        "telemetry" => args.telemetry.is_some(),
+        "state" => args.state.is_some(),
+        "runs" => args.runs.is_some(),
+        "fast" => args.fast,
+        "speed" => args.speed.is_some(),
+        _ => false,
+    };
+    let flag = match field {
+        "robot" => "--robot",
+        "port" => "--port",
+        "host" => "--host",
+        "transport" => "--transport",
+        "seeds" => "--seeds",
+        "system" => "--system",
+        "world" => "--world",
+        "seed" => "--seed",
+        "telemetry" => "--telemetry",
+        "state" => "--state",
+        "runs" => "--runs",
+        "fast" => "--fast",
+        "speed" => "--speed",
+        _ => return None,
+    };
+    given.then_some(flag)
+}
+
+/// Layer: defaults → config file → command line; then validate.
+pub fn resolve(args: &Args) -> anyhow::Result<Resolved> {
+    let file = match &args.config {
+        Some(p) => Some(p.clone()),
+        None => dconf::default_config_path(),
+    };
+    let (table, mut d) = match &file {
+        Some(p) => read_config_file(p)?,
+        None => (toml::Table::new(), DaemonConfig::default()),
+    };
+    if file.is_none() {
+        // No config anywhere: the shipped seeds next to a checkout's config dir.
+        d.seeds = PathBuf::from("config/seeds.json");
+    }
+    if let Some(r) = args.robot {
+        d.robot = Some(match r {
+            RobotArg::Epuck1 => RobotModel::Epuck1,
+            RobotArg::Epuck2 => RobotModel::Epuck2,
+        });
+    }
+    // The command line's endpoint replaces the file's.
+    if args.port.is_some() || args.host.is_some() || args.transport.is_some() {
+        d.port = args.port.clone();
+        d.host = args.host.clone();
+        d.transport = args.transport.map(|t| match t {
+            TransportArg::Serial => TransportKind::Serial,
+            TransportArg::Tcp => TransportKind::Tcp,
+            TransportArg::Sim => TransportKind::Sim,
+        });
+    }
+    if let Some(s) = &args.seeds {
+        d.seeds = s.clone();
+    }
+    if let Some(s) = args.system {
+        d.system = match s {
+            SystemArg::Sie => SystemKind::Sie,
+            SystemArg::Srl => SystemKind::Srl,
+            SystemArg::Uie => SystemKind::Uie,
+            SystemArg::Url => SystemKind::Url,
+            SystemArg::Hdc => SystemKind::Hdc,
+        };
+    }
+    if let Some(w) = &args.world {
+        d.world = w.clone();
+    }
+    if let Some(s) = args.seed {
+        d.seed = s;
+    }
+    if let Some(t) = &args.telemetry {
+        d.telemetry = Some(t.clone());
+    }
+    if let Some(s) = &args.state {
+        d.state = Some(s.clone());
+    }
+    if let Some(n) = args.runs {
+        d.runs = Some(n);
+    }
+    if args.fast {
+        d.fast = true;
+        d.speed = None;
+    }
+    if let Some(x) = args.speed {
+        d.speed = Some(x);
+        d.fast = false;
+    }
+    if let Err(e) = d.validate() {
+        let origin = match (cli_flag(args, e.field), &file) {
+            (Some(flag), _) => format!("{flag}: {}", e.message),
+            (None, Some(f)) => format!("{}: {e}", f.display()),
+            (None, None) => e.to_string(),
+        };
+        return Err(anyhow!(origin));
+    }
+    Ok(Resolved {
+        file,
+        daemon: d,
+        table,
+    })
+}
+
+/// Entry point of the default command.
+pub fn main(args: Args) -> anyhow::Result<ExitCode> {
+    let resolved = resolve(&args)?;
+    init_logging();
+    let pace = resolved.daemon.pace().map_err(|e| anyhow!(e))?;
+    let mut rt = tokio::runtime::Builder::new_current_thread();
+    rt.enable_all();
+    if pace == Pace::Fast {
+        rt.start_paused(true);
+    }
+    let rt = rt.build().context("starting the tokio runtime")?;
+    rt.block_on(epuckd_run(resolved, pace))
+}
+
+fn init_logging() {
+    use tracing_subscriber::EnvFilter;
+    let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("info"));
+    let builder = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .with_target(false);
+    // Under systemd the journal adds its own timestamps.
+    let _ = if std::env::var_os("JOURNAL_STREAM").is_some() {
+        builder.without_time().try_init()
+    } else {
+        builder.try_init()
+    };
+}
+
+async fn epuckd_run(resolved: Resolved, _pace: Pace) -> anyhow::Result<ExitCode> {
+    let Resolved { file, daemon, table } = resolved;
+    let _ = (file, daemon, table);
+    anyhow::bail!("the daemon is being wired to the learning core and the link (in progress)")
 }

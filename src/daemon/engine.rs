@@ -573,7 +573,7 @@ mod tests {
                 command: WheelCommand::speeds(300, 300),
                 found: self.find_after.is_some_and(|n| self.steps_in_run >= n),
                 alpha: Some(0),
-                beta: Some((self.learned % 5 == 0) as u8),
+                beta: Some(u8::from(self.learned.is_multiple_of(5))),
                 ..PilotStep::default()
             }
         }

@@ -1,0 +1,81 @@
+//! The built `epuckd` binary: bad input exits ≠ 0 with one line naming the problem.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn epuckd(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_epuckd"))
+        .args(args)
+        .current_dir(dir)
+        .env("RUST_LOG", "off")
+        .output()
+        .expect("run epuckd")
+}
+
+/// Exit code ≠ 0 and exactly one line on stderr, which contains every `needle`.
+fn assert_one_line_error(out: &Output, needles: &[&str]) {
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success(),
+        "expected failure, got {:?}",
+        out.status
+    );
+    assert_eq!(stderr.trim_end().lines().count(), 1, "stderr: {stderr}");
+    for n in needles {
+        assert!(stderr.contains(n), "{n:?} not in {stderr:?}");
+    }
+}
+
+#[test]
+fn unknown_config_key_is_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("bad.toml");
+    std::fs::write(&cfg, "[daemon]\ntransport = \"sim\"\nperid_ms = 192\n").unwrap();
+    let out = epuckd(dir.path(), &["--config", cfg.to_str().unwrap()]);
+    assert_one_line_error(&out, &["bad.toml:3:1", "daemon.perid_ms", "unknown field"]);
+}
+
+#[test]
+fn wrong_config_type_is_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("bad.toml");
+    std::fs::write(
+        &cfg,
+        "[daemon]\ntransport = \"sim\"\nmax_collisions = \"many\"\n",
+    )
+    .unwrap();
+    let out = epuckd(dir.path(), &["--config", cfg.to_str().unwrap()]);
+    assert_one_line_error(&out, &["bad.toml:3:", "daemon.max_collisions"]);
+}
+
+#[test]
+fn invalid_config_value_is_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("bad.toml");
+    std::fs::write(&cfg, "[daemon]\ntransport = \"sim\"\nperiod_ms = 0\n").unwrap();
+    let out = epuckd(dir.path(), &["--config", cfg.to_str().unwrap()]);
+    assert_one_line_error(&out, &["bad.toml", "daemon.period_ms", "0 is outside"]);
+}
+
+#[test]
+fn missing_config_file_is_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = epuckd(dir.path(), &["--config", "nope.toml", "--transport", "sim"]);
+    assert_one_line_error(&out, &["nope.toml"]);
+}
+
+#[test]
+fn no_robot_is_explained() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = epuckd(dir.path(), &[]);
+    assert_one_line_error(&out, &["--port", "--transport sim"]);
+}
+
+#[test]
+fn bad_speed_on_the_command_line_names_the_flag() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = epuckd(dir.path(), &["--transport", "sim", "--speed", "-3"]);
+    assert_one_line_error(&out, &["--speed", "-3"]);
+    let out = epuckd(dir.path(), &["--port", "/dev/null", "--fast"]);
+    assert_one_line_error(&out, &["--fast", "sim"]);
+}
