@@ -278,7 +278,11 @@ fn init_logging() {
 }
 
 async fn epuckd_run(resolved: Resolved, _pace: Pace) -> anyhow::Result<ExitCode> {
-    let Resolved { file, daemon, table } = resolved;
+    let Resolved {
+        file,
+        daemon,
+        table,
+    } = resolved;
     let _ = (file, daemon, table);
     anyhow::bail!("the daemon is being wired to the learning core and the link (in progress)")
 }

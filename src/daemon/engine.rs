@@ -82,6 +82,19 @@ pub struct LoopSettings {
     pub system: SystemKind,
     /// Where the learned state is saved after each run and on exit.
     pub state_path: Option<PathBuf>,
+    /// Record every cycle's timing in [`Report::timing`] (the loop bench).
+    pub record_timing: bool,
+}
+
+/// When one cycle ran, for the loop bench.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CycleTiming {
+    /// When the loop woke up for the cycle.
+    pub woke: Instant,
+    /// How late that was against the tick's deadline.
+    pub late: Duration,
+    /// From the wake-up to the wheel command sent.
+    pub busy: Duration,
 }
 
 /// What a finished daemon reports.
@@ -95,6 +108,8 @@ pub struct Report {
     pub link_faults: u32,
     /// Missed deadlines in this process.
     pub missed_ticks: u64,
+    /// Per-cycle timing, when [`LoopSettings::record_timing`] is set.
+    pub timing: Vec<CycleTiming>,
 }
 
 /// Errors that end the daemon (after the robot has been stopped).
@@ -380,7 +395,8 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
                 },
                 t = interval.tick() => t,
             };
-            let late = tick.elapsed();
+            let woke = Instant::now();
+            let late = woke.saturating_duration_since(tick);
             if late >= tick_len {
                 let missed = (late.as_nanos() / tick_len.as_nanos()) as u64;
                 tracker.add_missed_ticks(missed);
@@ -394,6 +410,13 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
 
             match phase {
                 Phase::Running => match self.cycle(&mut tracker, tick, run_start).await {
+                    Ok(None) if self.settings.record_timing => {
+                        self.report.timing.push(CycleTiming {
+                            woke,
+                            late,
+                            busy: woke.elapsed(),
+                        });
+                    }
                     Ok(None) => {}
                     Ok(Some(outcome)) => {
                         // The stop test fired or a cap was reached: the robot stands still.
@@ -618,6 +641,7 @@ mod tests {
             backoff_max: Duration::from_secs(8),
             system: SystemKind::Sie,
             state_path,
+            record_timing: false,
         }
     }
 

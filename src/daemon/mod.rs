@@ -14,11 +14,14 @@ pub mod engine;
 pub mod io;
 pub mod notify;
 pub mod runs;
+pub mod shared_body;
 pub mod signals;
 pub mod state;
 pub mod telemetry;
 
 pub use config::{DaemonConfig, Endpoint, Pace, SystemKind, TransportKind};
-pub use engine::{Arena, Control, Daemon, DaemonError, LoopSettings, Report, RunStarts};
+pub use engine::{
+    Arena, Control, CycleTiming, Daemon, DaemonError, LoopSettings, Report, RunStarts,
+};
 pub use io::{LinkFault, Pilot, PilotStep, RobotIo};
 pub use runs::{Outcome, RunLimits, RunSummary, Totals};
