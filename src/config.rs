@@ -30,6 +30,9 @@ pub struct Config {
     pub ais: AisConfig,
     /// The hand-designed controller (§3, §6.5).
     pub hdc: HdcConfig,
+    /// The daemon: robot endpoint, files, run caps, loop timing (§6.4; validated by the
+    /// daemon after the command line is applied).
+    pub daemon: crate::daemon::DaemonConfig,
 }
 
 /// A configuration that cannot be read, parsed or validated. One line, naming the file and

@@ -90,9 +90,6 @@ const fn default_max_run_time_s() -> f64 {
 const fn default_max_collisions() -> u32 {
     100
 }
-const fn default_collision_threshold() -> u16 {
-    2400
-}
 const fn default_rho() -> f64 {
     8.0
 }
@@ -164,9 +161,6 @@ pub struct DaemonConfig {
     /// A run fails when it reaches this many collisions (§6.4: 100).
     #[serde(default = "default_max_collisions")]
     pub max_collisions: u32,
-    /// A collision is a rising edge of max(IR) ≥ this value (algorithm-notes §10 #9: 2400).
-    #[serde(default = "default_collision_threshold")]
-    pub collision_threshold: u16,
     /// Weight of collisions in the solution quality q = (T + ρC)/2 (eq 14: ρ = 8).
     #[serde(default = "default_rho")]
     pub rho: f64,
@@ -205,7 +199,6 @@ impl Default for DaemonConfig {
             missed_tick: MissedTick::default(),
             max_run_time_s: default_max_run_time_s(),
             max_collisions: default_max_collisions(),
-            collision_threshold: default_collision_threshold(),
             rho: default_rho(),
             out_of_view_next_run_s: None,
             reconnect_backoff_min_ms: default_backoff_min_ms(),
@@ -447,7 +440,6 @@ mod tests {
         assert_eq!(c.max_run_time_s, 4000.0);
         assert_eq!(c.max_collisions, 100);
         assert_eq!(c.rho, 8.0);
-        assert_eq!(c.collision_threshold, 2400);
     }
 
     #[test]

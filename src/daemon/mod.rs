@@ -13,6 +13,7 @@ pub mod config;
 pub mod engine;
 pub mod io;
 pub mod notify;
+pub mod pilot;
 pub mod runs;
 pub mod shared_body;
 pub mod signals;

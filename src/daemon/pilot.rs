@@ -1,0 +1,222 @@
+//! The learning core's controllers as the loop's [`Pilot`]: the AIS controller for SIE, SRL,
+//! UIE and URL (with its learned-state snapshot) and the hand-designed controller.
+
+use std::path::Path;
+
+use crate::ais::{AisConfig, IdiotypicNetwork, NetworkSnapshot, System};
+use crate::antigen::Perception;
+use crate::config::Config;
+use crate::controller::{AisController, Controller, HandDesignedController, Step};
+use crate::frame::{SensorFrame, SensorRequest};
+use crate::seeds::{SeedsError, SeedsFile};
+
+use super::config::SystemKind;
+use super::io::{Pilot, PilotStep};
+
+/// Why a controller could not be built.
+#[derive(Debug, thiserror::Error)]
+pub enum PilotError {
+    /// The seeds file is missing or malformed (the message names file and field).
+    #[error(transparent)]
+    Seeds(#[from] SeedsError),
+    /// The network could not be built from the seeds.
+    #[error("{origin}: {message}")]
+    Network {
+        /// The seeds file (or the system, when unseeded).
+        origin: String,
+        /// What went wrong.
+        message: String,
+    },
+}
+
+fn to_pilot_step(step: Step) -> PilotStep {
+    let r = step.record;
+    PilotStep {
+        command: step.command,
+        found: r.target_found,
+        antigen: Some(r.antigen),
+        alpha: r.alpha.map(|a| a as u8),
+        beta: r.beta.map(|b| b as u8),
+        score: r.score,
+        p: r.paratope,
+        concentration: r.concentrations,
+    }
+}
+
+/// The AIS controller (SIE, SRL, UIE, URL) as a [`Pilot`].
+#[derive(Debug, Clone)]
+pub struct AisPilot {
+    ctl: AisController,
+    ais: AisConfig,
+}
+
+impl AisPilot {
+    /// Wrap a controller; `ais` is needed to restore a snapshot.
+    pub fn new(ctl: AisController, ais: AisConfig) -> Self {
+        AisPilot { ctl, ais }
+    }
+
+    /// The controller.
+    pub fn controller(&self) -> &AisController {
+        &self.ctl
+    }
+}
+
+impl Pilot for AisPilot {
+    fn plan(&mut self) -> SensorRequest {
+        self.ctl.plan()
+    }
+    fn wants_camera(&mut self, frame: &SensorFrame) -> bool {
+        self.ctl.wants_camera(frame)
+    }
+    fn step(&mut self, frame: &SensorFrame) -> PilotStep {
+        to_pilot_step(self.ctl.step(frame))
+    }
+    fn target_in_view(&self, frame: &SensorFrame) -> bool {
+        self.ctl
+            .perception()
+            .classify(frame)
+            .target
+            .is_some_and(|t| t.seen)
+    }
+    fn begin_run(&mut self) {
+        self.ctl.begin_run();
+    }
+    fn snapshot(&self) -> serde_json::Value {
+        serde_json::to_value(self.ctl.network().snapshot()).unwrap_or(serde_json::Value::Null)
+    }
+    fn restore(&mut self, state: serde_json::Value) -> Result<(), String> {
+        let snap: NetworkSnapshot =
+            serde_json::from_value(state).map_err(|e| format!("controller: {e}"))?;
+        let net = IdiotypicNetwork::restore(self.ais.clone(), &snap)
+            .map_err(|e| format!("controller: {e}"))?;
+        self.ctl.set_network(net);
+        Ok(())
+    }
+}
+
+/// The hand-designed controller as a [`Pilot`] (no learned state).
+#[derive(Debug, Clone)]
+pub struct HdcPilot {
+    ctl: HandDesignedController,
+    perception: Perception,
+}
+
+impl HdcPilot {
+    /// Wrap a controller built from `cfg`.
+    pub fn new(cfg: &Config, seed: u64) -> Self {
+        HdcPilot {
+            ctl: HandDesignedController::new(cfg, seed),
+            perception: Perception::new(cfg.perception.clone()),
+        }
+    }
+}
+
+impl Pilot for HdcPilot {
+    fn plan(&mut self) -> SensorRequest {
+        self.ctl.plan()
+    }
+    fn wants_camera(&mut self, frame: &SensorFrame) -> bool {
+        self.ctl.wants_camera(frame)
+    }
+    fn step(&mut self, frame: &SensorFrame) -> PilotStep {
+        to_pilot_step(self.ctl.step(frame))
+    }
+    fn target_in_view(&self, frame: &SensorFrame) -> bool {
+        self.perception
+            .classify(frame)
+            .target
+            .is_some_and(|t| t.seen)
+    }
+    fn begin_run(&mut self) {
+        self.ctl.begin_run();
+    }
+    fn snapshot(&self) -> serde_json::Value {
+        serde_json::Value::Null
+    }
+    fn restore(&mut self, _state: serde_json::Value) -> Result<(), String> {
+        Ok(())
+    }
+}
+
+/// Either controller.
+#[derive(Debug, Clone)]
+#[allow(clippy::large_enum_variant)]
+pub enum AnyPilot {
+    /// SIE, SRL, UIE, URL.
+    Ais(AisPilot),
+    /// The hand-designed controller.
+    Hdc(HdcPilot),
+}
+
+impl AnyPilot {
+    /// Build the controller for `system`; the seeded systems read `seeds`.
+    pub fn build(
+        cfg: &Config,
+        system: SystemKind,
+        seeds: &Path,
+        seed: u64,
+    ) -> Result<AnyPilot, PilotError> {
+        let sys = match system {
+            SystemKind::Hdc => return Ok(AnyPilot::Hdc(HdcPilot::new(cfg, seed))),
+            SystemKind::Sie => System::Sie,
+            SystemKind::Srl => System::Srl,
+            SystemKind::Uie => System::Uie,
+            SystemKind::Url => System::Url,
+        };
+        let file = if system.is_seeded() {
+            Some(SeedsFile::load(seeds)?)
+        } else {
+            None
+        };
+        let ctl = AisController::for_system(cfg, sys, file.as_ref(), seed).map_err(|e| {
+            PilotError::Network {
+                origin: if system.is_seeded() {
+                    seeds.display().to_string()
+                } else {
+                    format!("system {}", system.name())
+                },
+                message: e.to_string(),
+            }
+        })?;
+        Ok(AnyPilot::Ais(AisPilot::new(ctl, cfg.ais.clone())))
+    }
+
+    fn inner(&mut self) -> &mut dyn Pilot {
+        match self {
+            AnyPilot::Ais(p) => p,
+            AnyPilot::Hdc(p) => p,
+        }
+    }
+
+    fn inner_ref(&self) -> &dyn Pilot {
+        match self {
+            AnyPilot::Ais(p) => p,
+            AnyPilot::Hdc(p) => p,
+        }
+    }
+}
+
+impl Pilot for AnyPilot {
+    fn plan(&mut self) -> SensorRequest {
+        self.inner().plan()
+    }
+    fn wants_camera(&mut self, frame: &SensorFrame) -> bool {
+        self.inner().wants_camera(frame)
+    }
+    fn step(&mut self, frame: &SensorFrame) -> PilotStep {
+        self.inner().step(frame)
+    }
+    fn target_in_view(&self, frame: &SensorFrame) -> bool {
+        self.inner_ref().target_in_view(frame)
+    }
+    fn begin_run(&mut self) {
+        self.inner().begin_run();
+    }
+    fn snapshot(&self) -> serde_json::Value {
+        self.inner_ref().snapshot()
+    }
+    fn restore(&mut self, state: serde_json::Value) -> Result<(), String> {
+        self.inner().restore(state)
+    }
+}
