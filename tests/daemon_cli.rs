@@ -1,5 +1,7 @@
 //! The built `epuckd` binary: bad input exits ≠ 0 with one line naming the problem.
 
+mod daemon_support;
+
 use std::path::Path;
 use std::process::{Command, Output};
 
@@ -24,6 +26,48 @@ fn assert_one_line_error(out: &Output, needles: &[&str]) {
     for n in needles {
         assert!(stderr.contains(n), "{n:?} not in {stderr:?}");
     }
+}
+
+#[test]
+fn bad_seeds_file_is_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let seeds = dir.path().join("seeds.json");
+    daemon_support::write_seeds(&seeds, 1);
+    // An out-of-limit speed in set 2, antigen 5.
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&seeds).unwrap()).unwrap();
+    v["sets"][2]["antibodies"][5]["S"] = serde_json::json!(9999);
+    std::fs::write(&seeds, v.to_string()).unwrap();
+    let out = epuckd(dir.path(), &["--transport", "sim", "--seeds", "seeds.json"]);
+    assert_one_line_error(&out, &["seeds.json", "sets[2].antibodies[5]", "9999"]);
+
+    // Truncated.
+    std::fs::write(&seeds, "{\"format\": \"epuckd-seeds/1\", \"sets\": [").unwrap();
+    let out = epuckd(dir.path(), &["--transport", "sim", "--seeds", "seeds.json"]);
+    assert_one_line_error(&out, &["seeds.json"]);
+
+    // Missing.
+    let out = epuckd(dir.path(), &["--transport", "sim", "--seeds", "nope.json"]);
+    assert_one_line_error(&out, &["nope.json"]);
+}
+
+#[test]
+fn bad_state_file_is_named() {
+    let dir = tempfile::tempdir().unwrap();
+    daemon_support::write_seeds(&dir.path().join("seeds.json"), 1);
+    std::fs::write(dir.path().join("state.json"), "{\"format\": 3}").unwrap();
+    let out = epuckd(
+        dir.path(),
+        &[
+            "--transport",
+            "sim",
+            "--seeds",
+            "seeds.json",
+            "--state",
+            "state.json",
+        ],
+    );
+    assert_one_line_error(&out, &["state.json"]);
 }
 
 #[test]

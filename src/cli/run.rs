@@ -7,10 +7,18 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
+use std::io::Write;
+use std::time::Duration;
+
 use anyhow::{Context, anyhow};
 use clap::ValueEnum;
+use tokio::sync::mpsc;
 
-use epuckd::daemon::config::{self as dconf, DaemonConfig, Pace, SystemKind, TransportKind};
+use epuckd::config::Config;
+use epuckd::daemon::config::{self as dconf, Pace, SystemKind, TransportKind};
+use epuckd::daemon::pilot::AnyPilot;
+use epuckd::daemon::telemetry::Telemetry;
+use epuckd::daemon::{LoopSettings, RunLimits, signals, state};
 use epuckd::frame::RobotModel;
 
 /// Robot generation on the command line.
@@ -101,34 +109,24 @@ pub struct Args {
 pub struct Resolved {
     /// The config file read, if any.
     pub file: Option<PathBuf>,
-    /// The `[daemon]` section after the command line was applied.
-    pub daemon: DaemonConfig,
-    /// The whole file's TOML (other sections are the learning core's).
-    pub table: toml::Table,
+    /// Every knob; `config.daemon` has the command line applied.
+    pub config: Config,
 }
 
-/// Read the config file (if any) into its TOML table and `[daemon]` section.
-fn read_config_file(path: &Path) -> anyhow::Result<(toml::Table, DaemonConfig)> {
+/// Read, parse and validate the config file; relative `[daemon]` paths are made relative
+/// to the file's directory.
+fn read_config_file(path: &Path) -> anyhow::Result<Config> {
     let src = std::fs::read_to_string(path).with_context(|| path.display().to_string())?;
-    let table: toml::Table =
+    let mut cfg: Config =
         toml::from_str(&src).map_err(|e| anyhow!(dconf::toml_error_line(path, &src, &e)))?;
-    // Only `[daemon]` here (without flatten, so errors keep line and column); the other
-    // sections belong to the learning core's `Config`.
-    #[derive(serde::Deserialize)]
-    struct Top {
-        #[serde(default)]
-        daemon: Option<DaemonConfig>,
-    }
-    let top: Top =
-        toml::from_str(&src).map_err(|e| anyhow!(dconf::toml_error_line(path, &src, &e)))?;
-    let mut daemon = top.daemon.unwrap_or_default();
-    let base = path.parent().unwrap_or(Path::new("."));
-    daemon.resolve_paths(if base.as_os_str().is_empty() {
-        Path::new(".")
-    } else {
-        base
-    });
-    Ok((table, daemon))
+    cfg.validate()
+        .map_err(|msg| anyhow!("{}: {msg}", path.display()))?;
+    let base = match path.parent() {
+        Some(b) if !b.as_os_str().is_empty() => b,
+        _ => Path::new("."),
+    };
+    cfg.daemon.resolve_paths(base);
+    Ok(cfg)
 }
 
 /// The command-line flag that sets a `[daemon]` field, when it was given.
@@ -174,10 +172,11 @@ pub fn resolve(args: &Args) -> anyhow::Result<Resolved> {
         Some(p) => Some(p.clone()),
         None => dconf::default_config_path(),
     };
-    let (table, mut d) = match &file {
+    let mut cfg = match &file {
         Some(p) => read_config_file(p)?,
-        None => (toml::Table::new(), DaemonConfig::default()),
+        None => Config::default(),
     };
+    let d = &mut cfg.daemon;
     if file.is_none() {
         // No config anywhere: the shipped seeds next to a checkout's config dir.
         d.seeds = PathBuf::from("config/seeds.json");
@@ -241,18 +240,14 @@ pub fn resolve(args: &Args) -> anyhow::Result<Resolved> {
         };
         return Err(anyhow!(origin));
     }
-    Ok(Resolved {
-        file,
-        daemon: d,
-        table,
-    })
+    Ok(Resolved { file, config: cfg })
 }
 
 /// Entry point of the default command.
 pub fn main(args: Args) -> anyhow::Result<ExitCode> {
     let resolved = resolve(&args)?;
     init_logging();
-    let pace = resolved.daemon.pace().map_err(|e| anyhow!(e))?;
+    let pace = resolved.config.daemon.pace().map_err(|e| anyhow!(e))?;
     let mut rt = tokio::runtime::Builder::new_current_thread();
     rt.enable_all();
     if pace == Pace::Fast {
@@ -277,12 +272,64 @@ fn init_logging() {
     };
 }
 
-async fn epuckd_run(resolved: Resolved, _pace: Pace) -> anyhow::Result<ExitCode> {
-    let Resolved {
-        file,
-        daemon,
-        table,
-    } = resolved;
-    let _ = (file, daemon, table);
-    anyhow::bail!("the daemon is being wired to the learning core and the link (in progress)")
+async fn epuckd_run(resolved: Resolved, pace: Pace) -> anyhow::Result<ExitCode> {
+    let Resolved { file, config } = resolved;
+    let d = &config.daemon;
+    let endpoint = d.endpoint().map_err(|e| anyhow!(e))?;
+    let model = d.robot_model(&endpoint);
+    // Everything that can be wrong with the input is checked before the robot is touched.
+    // (Library errors already carry their cause in one line: print them as they are.)
+    let mut pilot =
+        AnyPilot::build(&config, d.system, &d.seeds, d.seed).map_err(|e| anyhow!("{e}"))?;
+    let state = match &d.state {
+        Some(p) => state::load(p, d.system).map_err(|e| anyhow!("{e}"))?,
+        None => None,
+    };
+    if let Some(f) = &file {
+        tracing::info!("config {}", f.display());
+    }
+    let telemetry = match &d.telemetry {
+        Some(p) => Telemetry::open(p).with_context(|| format!("telemetry {}", p.display()))?,
+        None => Telemetry::off(),
+    };
+    let speed = match pace {
+        Pace::Speed(x) => x,
+        Pace::Fast => 1.0,
+    };
+    let settings = LoopSettings {
+        tick: d.period().div_f64(speed),
+        missed_tick: d.missed_tick,
+        limits: RunLimits {
+            max_time: Duration::from_secs_f64(d.max_run_time_s),
+            max_collisions: d.max_collisions,
+            collision_threshold: config.perception.collision_threshold,
+            rho: d.rho,
+        },
+        runs: d.runs,
+        backoff_min: Duration::from_millis(d.reconnect_backoff_min_ms),
+        backoff_max: Duration::from_millis(d.reconnect_backoff_max_ms),
+        system: d.system,
+        state_path: d.state.clone(),
+        record_timing: false,
+    };
+    let out: Box<dyn Write + Send> = if telemetry.path().as_os_str() == "-" {
+        Box::new(std::io::stderr())
+    } else {
+        Box::new(std::io::stdout())
+    };
+    let (tx, rx) = mpsc::unbounded_channel();
+    signals::forward_signals(tx).context("installing signal handlers")?;
+    let resumed = state.map(|s| {
+        let runs = s.runs_completed;
+        (s, runs)
+    });
+    tracing::info!(
+        "epuckd {}: system {}, robot {:?}, {:?}",
+        env!("CARGO_PKG_VERSION"),
+        d.system.name(),
+        model,
+        endpoint
+    );
+    let _ = (&mut pilot, settings, out, rx, resumed, telemetry);
+    anyhow::bail!("the link is being wired (in progress)")
 }
