@@ -130,6 +130,53 @@ enum Phase {
 
 struct Shutdown;
 
+/// Open the link, retrying with exponential backoff (the robot may be switched off, the
+/// Bluetooth device not bound yet) until it answers. `None` when a shutdown request arrives
+/// first. The watchdog is petted while waiting.
+pub async fn connect<R, F, Fut>(
+    mut open: F,
+    settings: &LoopSettings,
+    control: &mut mpsc::UnboundedReceiver<Control>,
+    notifier: &mut Notifier,
+) -> Option<R>
+where
+    F: FnMut() -> Fut,
+    Fut: std::future::Future<Output = Result<R, LinkFault>>,
+{
+    let mut delay = settings.backoff_min;
+    loop {
+        let attempt = tokio::select! {
+            biased;
+            c = control.recv() => match c {
+                Some(Control::NextRun) => continue,
+                Some(Control::Shutdown) | None => return None,
+            },
+            r = open() => r,
+        };
+        match attempt {
+            Ok(io) => return Some(io),
+            Err(e) => {
+                tracing::warn!("cannot reach the robot: {e}; next try in {delay:?}");
+                notifier.status(&format!("cannot reach the robot: {e}"));
+            }
+        }
+        let deadline = Instant::now() + delay;
+        while Instant::now() < deadline {
+            let nap = (deadline - Instant::now()).min(Duration::from_secs(1));
+            tokio::select! {
+                biased;
+                c = control.recv() => match c {
+                    Some(Control::NextRun) => {}
+                    Some(Control::Shutdown) | None => return None,
+                },
+                () = tokio::time::sleep(nap) => {}
+            }
+            notifier.watchdog();
+        }
+        delay = (delay * 2).min(settings.backoff_max);
+    }
+}
+
 /// The daemon: a controller, a robot link and the bookkeeping around them.
 pub struct Daemon<P, R> {
     settings: LoopSettings,
@@ -356,10 +403,13 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
 
     /// Run until the requested number of runs is done or a shutdown request arrives; then
     /// stop the robot (the last command on the wire), save the state, flush telemetry.
+    ///
+    /// The daemon can be inspected afterwards ([`Daemon::pilot`]).
     pub async fn run(
-        mut self,
-        mut control: mpsc::UnboundedReceiver<Control>,
+        &mut self,
+        control: &mut mpsc::UnboundedReceiver<Control>,
     ) -> Result<Report, DaemonError> {
+        let control = control;
         let mut interval = tokio::time::interval(self.settings.tick);
         interval.set_missed_tick_behavior(match self.settings.missed_tick {
             MissedTick::Skip => MissedTickBehavior::Skip,
@@ -377,7 +427,7 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
                     Some(Control::NextRun) => {
                         if let Phase::Running = phase {
                             tracing::info!("next-run request: run {} interrupted", tracker.run());
-                            if self.stop_robot(&mut control).await.is_err() {
+                            if self.stop_robot(control).await.is_err() {
                                 break 'main;
                             }
                             self.finish_run(&tracker, Outcome::Interrupted);
@@ -420,7 +470,7 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
                     Ok(None) => {}
                     Ok(Some(outcome)) => {
                         // The stop test fired or a cap was reached: the robot stands still.
-                        if self.stop_robot(&mut control).await.is_err() {
+                        if self.stop_robot(control).await.is_err() {
                             break 'main;
                         }
                         self.finish_run(&tracker, outcome);
@@ -444,7 +494,7 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
                     }
                     Err(fault) => {
                         tracker.add_link_fault();
-                        if self.recover(fault, &mut control).await.is_err() {
+                        if self.recover(fault, control).await.is_err() {
                             break 'main;
                         }
                         interval.reset();
@@ -472,7 +522,7 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
                             }
                         }
                         Err(fault) => {
-                            if self.recover(fault, &mut control).await.is_err() {
+                            if self.recover(fault, control).await.is_err() {
                                 break 'main;
                             }
                             interval.reset();
@@ -500,7 +550,7 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
         self.say(&total);
         saved?;
         self.report.totals = self.totals.clone();
-        Ok(self.report)
+        Ok(std::mem::take(&mut self.report))
     }
 }
 
@@ -680,14 +730,14 @@ mod tests {
             start: Instant::now(),
             nexts: nexts.clone(),
         };
-        let (_tx, rx) = mpsc::unbounded_channel();
-        let d = daemon(
+        let (_tx, mut rx) = mpsc::unbounded_channel();
+        let mut d = daemon(
             settings(Some(3), None),
             pilot(Some(20)),
             robot,
             RunStarts::Automatic(Box::new(arena)),
         );
-        let report = d.run(rx).await.unwrap();
+        let report = d.run(&mut rx).await.unwrap();
         assert_eq!(report.summaries.len(), 3);
         for (i, s) in report.summaries.iter().enumerate() {
             assert_eq!(s.run, i as u32 + 1);
@@ -719,14 +769,14 @@ mod tests {
     async fn shutdown_mid_run_stops_the_robot_last() {
         let robot = FakeRobot::default();
         let log = robot.log.clone();
-        let (tx, rx) = mpsc::unbounded_channel();
-        let d = daemon(
+        let (tx, mut rx) = mpsc::unbounded_channel();
+        let mut d = daemon(
             settings(None, None),
             pilot(None),
             robot,
             RunStarts::Manual { out_of_view: None },
         );
-        let h = tokio::spawn(d.run(rx));
+        let h = tokio::spawn(async move { d.run(&mut rx).await });
         tokio::time::sleep(Duration::from_secs(10)).await;
         tx.send(Control::Shutdown).unwrap();
         let report = h.await.unwrap().unwrap();
@@ -748,14 +798,14 @@ mod tests {
             ..FakeRobot::default()
         };
         let log = robot.log.clone();
-        let (_tx, rx) = mpsc::unbounded_channel();
-        let d = daemon(
+        let (_tx, mut rx) = mpsc::unbounded_channel();
+        let mut d = daemon(
             settings(Some(1), None),
             pilot(Some(50)),
             robot,
             RunStarts::Manual { out_of_view: None },
         );
-        let report = d.run(rx).await.unwrap();
+        let report = d.run(&mut rx).await.unwrap();
         let s = &report.summaries[0];
         assert_eq!(s.outcome, Outcome::Found);
         assert_eq!(s.cycles, 50, "the same run continues after the reconnect");
@@ -779,14 +829,14 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("state.json");
         let robot = FakeRobot::default();
-        let (tx, rx) = mpsc::unbounded_channel();
-        let d = daemon(
+        let (tx, mut rx) = mpsc::unbounded_channel();
+        let mut d = daemon(
             settings(Some(2), Some(path.clone())),
             pilot(Some(10)),
             robot.clone(),
             RunStarts::Manual { out_of_view: None },
         );
-        let h = tokio::spawn(d.run(rx));
+        let h = tokio::spawn(async move { d.run(&mut rx).await });
         tokio::time::sleep(Duration::from_secs(5)).await;
         // Run 1 has ended; the daemon waits, the robot stopped.
         let st = state::load(&path, SystemKind::Sie).unwrap().unwrap();
@@ -806,7 +856,7 @@ mod tests {
         assert_eq!(st.totals.found, 2);
 
         // A restart resumes: run 3, the learned counter carries on.
-        let (_tx, rx) = mpsc::unbounded_channel();
+        let (_tx, mut rx) = mpsc::unbounded_channel();
         let mut d = daemon(
             settings(Some(1), Some(path.clone())),
             pilot(Some(10)),
@@ -814,7 +864,7 @@ mod tests {
             RunStarts::Manual { out_of_view: None },
         );
         d.resume(st).unwrap();
-        let report = d.run(rx).await.unwrap();
+        let report = d.run(&mut rx).await.unwrap();
         assert_eq!(report.summaries[0].run, 3);
         assert_eq!(report.totals.runs, 3);
         let st = state::load(&path, SystemKind::Sie).unwrap().unwrap();
@@ -823,8 +873,8 @@ mod tests {
 
     #[tokio::test(start_paused = true)]
     async fn out_of_view_starts_the_next_run() {
-        let (_tx, rx) = mpsc::unbounded_channel();
-        let d = daemon(
+        let (_tx, mut rx) = mpsc::unbounded_channel();
+        let mut d = daemon(
             settings(Some(2), None),
             pilot(Some(10)),
             FakeRobot::default(),
@@ -832,7 +882,7 @@ mod tests {
                 out_of_view: Some(Duration::from_secs(3)),
             },
         );
-        let report = d.run(rx).await.unwrap();
+        let report = d.run(&mut rx).await.unwrap();
         assert_eq!(report.summaries.len(), 2);
         assert!(report.summaries.iter().all(|s| s.outcome == Outcome::Found));
     }
