@@ -409,7 +409,6 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
         &mut self,
         control: &mut mpsc::UnboundedReceiver<Control>,
     ) -> Result<Report, DaemonError> {
-        let control = control;
         let mut interval = tokio::time::interval(self.settings.tick);
         interval.set_missed_tick_behavior(match self.settings.missed_tick {
             MissedTick::Skip => MissedTickBehavior::Skip,
