@@ -331,7 +331,24 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
             .status(&format!("link fault: {fault}; reconnecting"));
         let mut delay = self.settings.backoff_min;
         loop {
-            match self.io.reconnect().await {
+            let attempt = {
+                let reconnect = self.io.reconnect();
+                tokio::pin!(reconnect);
+                loop {
+                    tokio::select! {
+                        biased;
+                        c = control.recv() => match c {
+                            Some(Control::NextRun) => {
+                                tracing::info!("next-run request ignored while the link is down");
+                            }
+                            Some(Control::Shutdown) | None => return Err(Shutdown),
+                        },
+                        r = &mut reconnect => break r,
+                        () = tokio::time::sleep(Duration::from_secs(1)) => self.notifier.watchdog(),
+                    }
+                }
+            };
+            match attempt {
                 Ok(()) => {
                     tracing::info!("link re-established; the same network state continues");
                     self.notifier.status("running");
