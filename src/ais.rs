@@ -747,25 +747,33 @@ impl IdiotypicNetwork {
         }
     }
 
+    /// `(ε_im, δ_im)` of set `i` when set `n` is the first-stage winner: stimulation
+    /// `k1 Σ_j (1 − P_ij) I_nj C_ij C_nj` (eq 9) and suppression `k2 Σ_j P_nj I_ij C_ij C_nj`
+    /// (eq 10) with the current P, I and C. Zero for `i = n` when `self_interaction` is off.
+    /// (Neither depends on the antigen `m`.)
+    pub fn stimulation_suppression(&self, i: usize, n: usize) -> (f64, f64) {
+        if i == n && !self.cfg.self_interaction {
+            return (0.0, 0.0);
+        }
+        let (mut eps, mut del) = (0.0, 0.0);
+        for j in 0..self.p.ncols() {
+            let cc = self.c[(i, j)] * self.c[(n, j)];
+            eps += (1.0 - self.p[(i, j)]) * self.idiotope[(n, j)] * cc; // eq 9
+            del += self.p[(n, j)] * self.idiotope[(i, j)] * cc; // eq 10
+        }
+        (self.cfg.k1 * eps, self.cfg.k2 * del)
+    }
+
     /// Stages two and three (eqs 9–12) for antigen `m` with first-stage winner set `n`;
     /// returns β's set.
     fn idiotypic_stage(&mut self, m: usize, n: usize) -> usize {
-        let (v, y) = self.p.shape();
-        let cfg = &self.cfg;
+        let v = self.p.nrows();
         for i in 0..v {
-            let mut s2 = self.p[(i, m)];
-            if i != n || cfg.self_interaction {
-                let (mut eps, mut del) = (0.0, 0.0);
-                for j in 0..y {
-                    let cc = self.c[(i, j)] * self.c[(n, j)];
-                    eps += (1.0 - self.p[(i, j)]) * self.idiotope[(n, j)] * cc; // eq 9
-                    del += self.p[(n, j)] * self.idiotope[(i, j)] * cc; // eq 10
-                }
-                s2 += cfg.k1 * eps - cfg.k2 * del; // eq 11
-            }
-            self.s2[i] = s2;
+            let (eps, del) = self.stimulation_suppression(i, n);
+            self.s2[i] = self.p[(i, m)] + eps - del; // eq 11
         }
         for i in 0..v {
+            let cfg = &self.cfg;
             let mut nn = cfg.b * self.s2[i] + self.n[(i, m)] * (1.0 - cfg.k3); // eq 7
             if cfg.clone_floor_enabled {
                 nn = nn.max(cfg.clone_floor);

@@ -128,6 +128,32 @@ where
     step
 }
 
+/// A synchronous robot (or simulated body) for [`run_cycle_io`]: one object for both
+/// directions, so sensing and actuation can share mutable state.
+pub trait CycleIo {
+    /// One exchange: read what `req` asks for.
+    fn sense(&mut self, req: SensorRequest) -> SensorFrame;
+    /// Apply a wheel command now.
+    fn actuate(&mut self, command: WheelCommand);
+}
+
+/// [`run_cycle`] against a [`CycleIo`].
+pub fn run_cycle_io<C, I>(controller: &mut C, io: &mut I) -> Step
+where
+    C: Controller + ?Sized,
+    I: CycleIo + ?Sized,
+{
+    let mut frame = io.sense(controller.plan());
+    if frame.image.is_none() && controller.wants_camera(&frame) {
+        let follow = io.sense(SensorRequest::CAMERA);
+        frame.image = follow.image;
+        frame.image_captured_at = follow.image_captured_at;
+    }
+    let step = controller.step(&frame);
+    io.actuate(step.command);
+    step
+}
+
 /// [`run_cycle`] with fallible I/O: the first error ends the cycle (no step taken after a
 /// failed read).
 pub fn try_run_cycle<C, E, S, A>(
