@@ -2,7 +2,90 @@
 //!
 //! It knows nothing of wire protocols. The virtual robot in `epuckd` drives a simulated
 //! e-puck through the [`Body`] trait.
+//!
+//! # API
+//!
+//! ```
+//! use std::time::Duration;
+//! use epuck_sim::{Body, Sim, World, CONTROL_PERIOD};
+//!
+//! let world = World::builtin("world1")?;     // or World::from_file(path) / from_toml_str / load
+//! let mut sim = Sim::new(&world, 42);          // run 0; Sim::with_config(&world, seed, cfg)
+//! sim.set_wheel_speeds(500, 500);              // steps/s
+//! sim.advance(CONTROL_PERIOD);                 // 192 ms = 12 fixed 16 ms substeps
+//! let ir: [u16; 8] = sim.proximity();          // ps0..ps7, 0..4095, with table noise
+//! let img: Vec<u16> = sim.camera(15, 3, 0.3);  // RGB565, row-major
+//! let st = sim.supervisor();                   // time, doors, finished, collisions, pose
+//! assert!(st.sim_time == Duration::from_millis(192) && !st.finished);
+//! sim.reset_run(1);                            // next run: re-placed from (seed, 1)
+//! # let _ = (ir, img);
+//! # Ok::<(), epuck_sim::WorldError>(())
+//! ```
+//!
+//! * [`World`]: a TOML world (schema in [`world`]); five built-ins [`BUILTIN_NAMES`].
+//! * [`Sim`]: one mission robot (implements [`Body`]) plus the world's wanderers;
+//!   [`Sim::reset_run`], [`Sim::supervisor`] ([`SupervisorStatus`]), [`Sim::trajectory`].
+//! * [`SimConfig`]: speed limit (1000 / 1100), [`SpeedUnit`] (steps/s or the paper's Webots
+//!   0.00683 rad/s), [`IrTable`] (old default / new), IR noise, multi-ray aperture, camera.
+//! * [`controller::WanderAvoid`] and [`controller::drive`]: a tiny built-in controller.
+//! * [`render::render`]: a PNG picture of the world with the run's trajectory.
+//!
+//! # Time
+//!
+//! The sim advances in fixed 16 ms substeps ([`SUBSTEP`]); 192 ms is exactly 12. `advance(dt)`
+//! adds `dt` to an exact nanosecond clock and runs every substep whose end has been reached,
+//! so `advance(a); advance(b)` is bit-identical to `advance(a + b)` for any `a`, `b`, and
+//! `advance(0)` does nothing. Wheel speeds set between substeps apply from the next one.
+//! Every 192 ms of simulated time the supervisor samples the IR (the same noisy reading that
+//! [`Body::proximity`] returns at that instant), runs the wanderers' controllers and logs the
+//! trajectory.
+//!
+//! # Determinism
+//!
+//! All randomness comes from ChaCha8 generators seeded with the `seed`, one stream per purpose
+//! and run: placement (`reset_run`), wanderers, IR noise. IR noise is addressed by the substep
+//! index (the generator is seeked, not advanced), so reading the sensors more or less often
+//! never changes the trajectory: the direct path and the through-link path see the same world.
+//! Same binary + same seed → bit-identical trajectory.
+//!
+//! # Physics: why kinematic with exact push-out and closed-form rays
+//!
+//! rust-stack.md §3 measured four designs on this machine: rapier2d's full rigid-body step
+//! reaches about 8,500–12,400× real time (its pipeline has a fixed ~5 µs cost per step, and
+//! it needs 4–12 substeps per 192 ms); rapier as a query engine with its character controller
+//! 20,000–64,000×; a kinematic integrator with parry2d ray casts 114,000–141,000× with IR only
+//! but ≈ 20,000× with a camera; closed-form ray casts 175,000–249,000× (IR). The e-puck is a
+//! light, velocity-driven disc among static discs, boxes and segments, which a rigid-body
+//! solver buys nothing for, so:
+//!
+//! * **Kinematics** are exact circular arcs for constant wheel speeds (v = r(ωl+ωr)/2,
+//!   ω = r(ωr−ωl)/L), with the per-substep displacement and rotation precomputed when the
+//!   speeds change — no trigonometry per substep.
+//! * **Contacts** are exact push-out: after each 16 ms substep the body is projected out of
+//!   every penetrated shape (closest point, up to 8 passes); if that fails (a wedge), it stays
+//!   where it was, which was free. At the top speed (1100 steps/s ≈ 0.142 m/s) a substep moves
+//!   2.3 mm ≪ the 37 mm radius, so the centre can never cross a segment: no tunnelling, no
+//!   interpenetration (tolerance 1 nm). Robots do not push each other: each moves against the
+//!   others as obstacles. Doors close only when nothing overlaps them.
+//! * **Rays** (IR, camera) are closed-form against segments, discs and oriented boxes
+//!   (`geom`), cross-checked against parry2d in the tests. IR rays only test a neighbour list
+//!   (shapes within 16 cm, rebuilt after 5 cm of travel); camera rays only the shapes whose
+//!   bounding circle meets the view wedge. In a flat world every image row is the same scan
+//!   line, so a 15×3 image costs 15 rays; rows differ only in floor / object height / sky.
+//!
+//! The measured speed is in the README (`bench -- sim`).
 
 pub mod body;
+pub mod controller;
+pub mod geom;
+pub mod ir;
+pub mod render;
+pub mod sim;
+pub mod world;
 
 pub use body::Body;
+pub use ir::IrTable;
+pub use sim::{
+    CONTROL_PERIOD, Pose, SUBSTEP, Sim, SimConfig, SpeedUnit, SupervisorStatus, Trajectory,
+};
+pub use world::{BUILTIN_NAMES, World, WorldError};
