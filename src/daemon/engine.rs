@@ -37,6 +37,10 @@ pub trait Arena {
     fn run_time(&self) -> Duration;
     /// Re-place robot, target and obstacles for the next run (the supervisor, §6.4).
     fn next_run(&mut self);
+    /// Physical contacts in the current run (ground truth), when the arena knows them.
+    fn contacts(&self) -> Option<u32> {
+        None
+    }
 }
 
 /// How the next run starts after one ends.
@@ -387,7 +391,10 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
     }
 
     fn finish_run(&mut self, tracker: &RunTracker, outcome: Outcome) {
-        let summary = tracker.summary(outcome);
+        let mut summary = tracker.summary(outcome);
+        if let RunStarts::Automatic(arena) = &self.starts {
+            summary.contacts = arena.contacts();
+        }
         self.say(&summary.to_string());
         if let Err(e) = self.telemetry.run(&summary) {
             self.telemetry_error(e);

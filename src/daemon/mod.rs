@@ -17,6 +17,7 @@ pub mod pilot;
 pub mod runs;
 pub mod shared_body;
 pub mod signals;
+pub mod sim_arena;
 pub mod state;
 pub mod telemetry;
 

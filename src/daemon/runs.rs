@@ -87,6 +87,9 @@ pub struct RunSummary {
     pub missed_ticks: u64,
     /// Link faults (each followed by a reconnect) during the run.
     pub link_faults: u32,
+    /// Simulator only: physical contacts (ground truth, next to C as the robot counts them).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub contacts: Option<u32>,
 }
 
 impl fmt::Display for RunSummary {
@@ -103,7 +106,11 @@ impl fmt::Display for RunSummary {
             self.cycles,
             self.missed_ticks,
             self.link_faults
-        )
+        )?;
+        if let Some(c) = self.contacts {
+            write!(f, " contacts={c}")?;
+        }
+        Ok(())
     }
 }
 
@@ -215,6 +222,7 @@ impl RunTracker {
             cycles: self.cycles,
             missed_ticks: self.missed_ticks,
             link_faults: self.link_faults,
+            contacts: None,
         }
     }
 }
@@ -369,6 +377,7 @@ mod tests {
             cycles: 1,
             missed_ticks: 0,
             link_faults: 0,
+            contacts: None,
         };
         tot.add(&mk(Outcome::Found, 100.0, 2));
         tot.add(&mk(Outcome::TimeCap, 4000.0, 10));

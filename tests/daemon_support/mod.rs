@@ -66,3 +66,70 @@ pub fn plausible_seeds(rng_seed: u64) -> SeedsFile {
 pub fn write_seeds(path: &Path, rng_seed: u64) {
     plausible_seeds(rng_seed).save(path).expect("write seeds");
 }
+
+use epuck_sim::Body;
+use epuckd::daemon::{LinkFault, RobotIo};
+use epuckd::frame::{CameraImage, SensorFrame, SensorRequest, WheelCommand};
+use tokio::time::Instant;
+
+/// The robot without a wire: reads and drives a [`Body`] directly, advancing it by the
+/// (tokio) time elapsed since the previous call — the virtual robot's rule (TEAM.md
+/// decision 4) without the bytes.
+pub struct DirectIo<B> {
+    pub body: B,
+    last: Instant,
+    pub commands: Vec<WheelCommand>,
+}
+
+impl<B: Body> DirectIo<B> {
+    pub fn new(body: B) -> Self {
+        DirectIo {
+            body,
+            last: Instant::now(),
+            commands: Vec::new(),
+        }
+    }
+
+    fn catch_up(&mut self) {
+        let now = Instant::now();
+        let dt = now - self.last;
+        if !dt.is_zero() {
+            self.body.advance(dt);
+        }
+        self.last = now;
+    }
+}
+
+impl<B: Body> RobotIo for DirectIo<B> {
+    async fn sense(&mut self, req: SensorRequest) -> Result<SensorFrame, LinkFault> {
+        self.catch_up();
+        let mut f = SensorFrame::default();
+        if req.proximity {
+            f.proximity = self.body.proximity();
+        }
+        if req.camera {
+            let px = self.body.camera(15, 3, 0.3);
+            f.image = Some(CameraImage {
+                width: 15,
+                height: 3,
+                rgb: px
+                    .iter()
+                    .map(|&p| CameraImage::rgb565_to_rgb888((p >> 8) as u8, p as u8))
+                    .collect(),
+            });
+        }
+        Ok(f)
+    }
+    async fn actuate(&mut self, cmd: WheelCommand) -> Result<(), LinkFault> {
+        self.catch_up();
+        self.body.set_wheel_speeds(cmd.left, cmd.right);
+        self.commands.push(cmd);
+        Ok(())
+    }
+    async fn reconnect(&mut self) -> Result<(), LinkFault> {
+        self.actuate(WheelCommand::STOP).await
+    }
+    async fn close(&mut self) -> Result<(), LinkFault> {
+        self.actuate(WheelCommand::STOP).await
+    }
+}

@@ -1,0 +1,44 @@
+//! The simulator as the daemon's [`Arena`]: its clock times the runs and its supervisor
+//! re-places robot, target and obstacles between runs (§6.4).
+
+use std::time::Duration;
+
+use epuck_sim::{Body, Sim};
+
+use super::engine::Arena;
+use super::shared_body::SharedBody;
+
+/// A [`Sim`] shared with the virtual robot, numbered by run.
+#[derive(Debug, Clone)]
+pub struct SimArena {
+    body: SharedBody<Sim>,
+    run: u32,
+}
+
+impl SimArena {
+    /// Put the simulator at layout `run` (0-based: the daemon's run `run + 1`).
+    pub fn new(body: SharedBody<Sim>, run: u32) -> Self {
+        body.lock().reset_run(run);
+        SimArena { body, run }
+    }
+
+    /// The shared simulator.
+    pub fn body(&self) -> &SharedBody<Sim> {
+        &self.body
+    }
+}
+
+impl Arena for SimArena {
+    fn run_time(&self) -> Duration {
+        self.body.sim_time()
+    }
+
+    fn next_run(&mut self) {
+        self.run += 1;
+        self.body.lock().reset_run(self.run);
+    }
+
+    fn contacts(&self) -> Option<u32> {
+        Some(self.body.lock().supervisor().contacts)
+    }
+}
