@@ -141,7 +141,7 @@ pub async fn connect<R, F, Fut>(
     mut open: F,
     settings: &LoopSettings,
     control: &mut mpsc::UnboundedReceiver<Control>,
-    notifier: &mut Notifier,
+    notifier: &Notifier,
 ) -> Option<R>
 where
     F: FnMut() -> Fut,
@@ -330,6 +330,12 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
         control: &mut mpsc::UnboundedReceiver<Control>,
     ) -> Result<(), Shutdown> {
         self.report.link_faults += 1;
+        if fault.recovered {
+            tracing::warn!(
+                "link fault: {fault}; the link recovered, the same network state continues"
+            );
+            return Ok(());
+        }
         tracing::warn!("link fault: {fault}; reconnecting");
         self.notifier
             .status(&format!("link fault: {fault}; reconnecting"));
@@ -482,7 +488,21 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
             self.notifier.watchdog();
 
             match phase {
-                Phase::Running => match self.cycle(&mut tracker, tick, run_start).await {
+                Phase::Running => match {
+                    // The watchdog stays petted while an exchange waits on its deadlines;
+                    // signals wait in the channel until the cycle is complete (an exchange
+                    // is never cut in half).
+                    let wd = self.notifier.clone();
+                    let cycle = self.cycle(&mut tracker, tick, run_start);
+                    tokio::pin!(cycle);
+                    loop {
+                        tokio::select! {
+                            biased;
+                            r = &mut cycle => break r,
+                            () = tokio::time::sleep(Duration::from_secs(1)) => wd.watchdog(),
+                        }
+                    }
+                } {
                     Ok(None) if self.settings.record_timing => {
                         self.report.timing.push(CycleTiming {
                             woke,

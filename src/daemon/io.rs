@@ -10,13 +10,25 @@ use crate::frame::{SensorFrame, SensorRequest, WheelCommand};
 pub struct LinkFault {
     /// What happened (one line).
     pub message: String,
+    /// The link has already recovered by itself (resync or reconnect, stop sent first):
+    /// the loop only counts the fault and carries on.
+    pub recovered: bool,
 }
 
 impl LinkFault {
-    /// A fault with this description.
+    /// A fault the loop must recover from (reconnect).
     pub fn new(message: impl Into<String>) -> Self {
         LinkFault {
             message: message.into(),
+            recovered: false,
+        }
+    }
+
+    /// A fault the link has already recovered from.
+    pub fn recovered(message: impl Into<String>) -> Self {
+        LinkFault {
+            message: message.into(),
+            recovered: true,
         }
     }
 }
@@ -30,7 +42,8 @@ pub trait RobotIo {
     async fn sense(&mut self, req: SensorRequest) -> Result<SensorFrame, LinkFault>;
     /// Send the wheel command; the robot applies it at once (TEAM.md decision 3).
     async fn actuate(&mut self, cmd: WheelCommand) -> Result<(), LinkFault>;
-    /// Re-establish the link after a fault. A stop command is the first thing sent.
+    /// Re-establish the link after an unrecovered fault. A stop command is the first thing
+    /// sent.
     async fn reconnect(&mut self) -> Result<(), LinkFault>;
     /// Send a final (terminated) stop command and close the link.
     async fn close(&mut self) -> Result<(), LinkFault>;

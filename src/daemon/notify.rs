@@ -2,17 +2,19 @@
 //! the loop, STATUS lines, STOPPING on shutdown. Harmless without systemd (no
 //! `NOTIFY_SOCKET`: nothing is sent).
 
+use std::sync::{Arc, Mutex, PoisonError};
 use std::time::Duration;
 
 use sd_notify::NotifyState;
 use tokio::time::Instant;
 
 /// Sends sd_notify messages; watchdog pings are rate-limited to a quarter of `WatchdogSec`.
-#[derive(Debug)]
+/// Clones share the rate limiter.
+#[derive(Debug, Clone)]
 pub struct Notifier {
     enabled: bool,
     watchdog: Option<Duration>,
-    last_ping: Option<Instant>,
+    last_ping: Arc<Mutex<Option<Instant>>>,
 }
 
 impl Notifier {
@@ -21,7 +23,7 @@ impl Notifier {
         Notifier {
             enabled: std::env::var_os("NOTIFY_SOCKET").is_some(),
             watchdog: sd_notify::watchdog_enabled(),
-            last_ping: None,
+            last_ping: Arc::default(),
         }
     }
 
@@ -30,7 +32,7 @@ impl Notifier {
         Notifier {
             enabled: false,
             watchdog: None,
-            last_ping: None,
+            last_ping: Arc::default(),
         }
     }
 
@@ -53,16 +55,18 @@ impl Notifier {
     }
 
     /// WATCHDOG=1, at most every quarter of the watchdog timeout.
-    pub fn watchdog(&mut self) {
+    pub fn watchdog(&self) {
         let Some(timeout) = self.watchdog else {
             return;
         };
         let now = Instant::now();
-        if self
+        let mut last = self
             .last_ping
-            .is_none_or(|t| now.duration_since(t) >= timeout / 4)
-        {
-            self.last_ping = Some(now);
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner);
+        if last.is_none_or(|t| now.duration_since(t) >= timeout / 4) {
+            *last = Some(now);
+            drop(last);
             self.send(&[NotifyState::Watchdog]);
         }
     }
