@@ -322,6 +322,27 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
         Ok(outcome)
     }
 
+    /// [`Self::cycle`], with the watchdog petted while an exchange waits on its deadlines.
+    /// Signals wait in the channel until the cycle is complete: an exchange is never cut in
+    /// half.
+    async fn cycle_with_watchdog(
+        &mut self,
+        tracker: &mut RunTracker,
+        tick: Instant,
+        run_start: Instant,
+    ) -> Result<Option<Outcome>, LinkFault> {
+        let wd = self.notifier.clone();
+        let cycle = self.cycle(tracker, tick, run_start);
+        tokio::pin!(cycle);
+        loop {
+            tokio::select! {
+                biased;
+                r = &mut cycle => return r,
+                () = tokio::time::sleep(Duration::from_secs(1)) => wd.watchdog(),
+            }
+        }
+    }
+
     /// Reconnect with exponential backoff until the link is back, petting the watchdog and
     /// honouring a shutdown request meanwhile.
     async fn recover(
@@ -488,21 +509,10 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
             self.notifier.watchdog();
 
             match phase {
-                Phase::Running => match {
-                    // The watchdog stays petted while an exchange waits on its deadlines;
-                    // signals wait in the channel until the cycle is complete (an exchange
-                    // is never cut in half).
-                    let wd = self.notifier.clone();
-                    let cycle = self.cycle(&mut tracker, tick, run_start);
-                    tokio::pin!(cycle);
-                    loop {
-                        tokio::select! {
-                            biased;
-                            r = &mut cycle => break r,
-                            () = tokio::time::sleep(Duration::from_secs(1)) => wd.watchdog(),
-                        }
-                    }
-                } {
+                Phase::Running => match self
+                    .cycle_with_watchdog(&mut tracker, tick, run_start)
+                    .await
+                {
                     Ok(None) if self.settings.record_timing => {
                         self.report.timing.push(CycleTiming {
                             woke,
