@@ -235,6 +235,11 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
         &self.pilot
     }
 
+    /// The controller, once the daemon is done.
+    pub fn into_pilot(self) -> P {
+        self.pilot
+    }
+
     fn say(&mut self, line: &str) {
         tracing::info!("{line}");
         // The summary stream is for people; a closed stdout must not stop the robot.
