@@ -97,15 +97,17 @@ pub fn is_blue(px: u16) -> bool {
     b >= 20 && r < 10 && g < 24
 }
 
-/// Horizontal offset of the blue pixels' centroid in a `width`-wide RGB565 image: −1 (left
-/// edge) .. +1 (right edge), `None` if no pixel is blue.
+/// Horizontal offset of the blue pixels' centroid in the middle row of a `width`-wide RGB565
+/// image: −1 (left edge) .. +1 (right edge), `None` if no pixel there is blue.
 pub fn blue_offset(pixels: &[u16], width: u16) -> Option<f64> {
     let w = usize::from(width.max(1));
+    let rows = pixels.len() / w;
+    let mid = pixels.get(rows / 2 * w..(rows / 2 + 1) * w).unwrap_or(&[]);
     let (mut n, mut sum) = (0usize, 0usize);
-    for (i, &px) in pixels.iter().enumerate() {
+    for (x, &px) in mid.iter().enumerate() {
         if is_blue(px) {
             n += 1;
-            sum += i % w;
+            sum += x;
         }
     }
     (n > 0).then(|| (sum as f64 / n as f64 + 0.5) / w as f64 * 2.0 - 1.0)
@@ -134,14 +136,13 @@ pub fn drive<R: Rng + ?Sized>(
 ) -> (DriveEnd, u64) {
     let mut cycles = 0;
     loop {
-        let st = sim.supervisor();
-        if st.finished {
+        if sim.finished() {
             return (DriveEnd::Finished, cycles);
         }
-        if st.target_reached {
+        if sim.target_reached() {
             return (DriveEnd::TargetReached, cycles);
         }
-        if st.sim_time >= limit {
+        if sim.sim_time() >= limit {
             return (DriveEnd::TimeUp, cycles);
         }
         let prox = sim.proximity();
@@ -170,10 +171,10 @@ mod tests {
         let g = rgb565([200, 200, 200]);
         let mut img = vec![g; 15 * 3];
         assert_eq!(blue_offset(&img, 15), None);
-        img[7] = b;
+        img[15 + 7] = b;
         assert_eq!(blue_offset(&img, 15), Some(0.0));
-        img[7] = g;
-        img[0] = b;
+        img[15 + 7] = g;
+        img[15] = b;
         assert!(blue_offset(&img, 15).is_some_and(|x| x < -0.9));
     }
 }

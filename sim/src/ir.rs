@@ -106,29 +106,106 @@ pub struct IrPose {
 /// Sensor poses ps0..ps7 from Webots `E-puck.proto` (epuck-protocols.md §4.3), clockwise
 /// from the front right.
 pub const IR_POSES: [IrPose; 8] = [
-    IrPose { x: 0.030, y: -0.010, yaw_deg: -17.2 },
-    IrPose { x: 0.022, y: -0.025, yaw_deg: -45.9 },
-    IrPose { x: 0.000, y: -0.031, yaw_deg: -90.0 },
-    IrPose { x: -0.030, y: -0.015, yaw_deg: -151.5 },
-    IrPose { x: -0.030, y: 0.015, yaw_deg: 151.2 },
-    IrPose { x: 0.000, y: 0.031, yaw_deg: 90.0 },
-    IrPose { x: 0.022, y: 0.025, yaw_deg: 45.8 },
-    IrPose { x: 0.030, y: 0.010, yaw_deg: 17.1 },
+    IrPose {
+        x: 0.030,
+        y: -0.010,
+        yaw_deg: -17.2,
+    },
+    IrPose {
+        x: 0.022,
+        y: -0.025,
+        yaw_deg: -45.9,
+    },
+    IrPose {
+        x: 0.000,
+        y: -0.031,
+        yaw_deg: -90.0,
+    },
+    IrPose {
+        x: -0.030,
+        y: -0.015,
+        yaw_deg: -151.5,
+    },
+    IrPose {
+        x: -0.030,
+        y: 0.015,
+        yaw_deg: 151.2,
+    },
+    IrPose {
+        x: 0.000,
+        y: 0.031,
+        yaw_deg: 90.0,
+    },
+    IrPose {
+        x: 0.022,
+        y: 0.025,
+        yaw_deg: 45.8,
+    },
+    IrPose {
+        x: 0.030,
+        y: 0.010,
+        yaw_deg: 17.1,
+    },
 ];
 
-/// A standard normal deviate from two uniform `u32`s (Box–Muller, cosine branch).
+/// A standard normal deviate from one uniform `u32`, by the inverse normal CDF (Acklam's
+/// rational approximation, relative error < 1.2e-9). Only the tails (4.9 % of draws) need a
+/// logarithm, which keeps the noise cheap and exactly reproducible.
 #[inline]
-pub fn gaussian(a: u32, b: u32) -> f64 {
-    // u1 in (0, 1], u2 in [0, 1).
-    let u1 = (f64::from(a) + 1.0) * (1.0 / 4_294_967_296.0);
-    let u2 = f64::from(b) * (1.0 / 4_294_967_296.0);
-    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+pub fn gaussian(u: u32) -> f64 {
+    const A: [f64; 6] = [
+        -3.969_683_028_665_376e1,
+        2.209_460_984_245_205e2,
+        -2.759_285_104_469_687e2,
+        1.383_577_518_672_69e2,
+        -3.066_479_806_614_716e1,
+        2.506_628_277_459_239,
+    ];
+    const B: [f64; 5] = [
+        -5.447_609_879_822_406e1,
+        1.615_858_368_580_409e2,
+        -1.556_989_798_598_866e2,
+        6.680_131_188_771_972e1,
+        -1.328_068_155_288_572e1,
+    ];
+    const C: [f64; 6] = [
+        -7.784_894_002_430_293e-3,
+        -3.223_964_580_411_365e-1,
+        -2.400_758_277_161_838,
+        -2.549_732_539_343_734,
+        4.374_664_141_464_968,
+        2.938_163_982_698_783,
+    ];
+    const D: [f64; 4] = [
+        7.784_695_709_041_462e-3,
+        3.224_671_290_700_398e-1,
+        2.445_134_137_142_996,
+        3.754_408_661_907_416,
+    ];
+    const LOW: f64 = 0.02425;
+    // p in (0, 1), never 0 or 1.
+    let p = (f64::from(u) + 0.5) * (1.0 / 4_294_967_296.0);
+    if p < LOW {
+        let q = (-2.0 * p.ln()).sqrt();
+        (((((C[0] * q + C[1]) * q + C[2]) * q + C[3]) * q + C[4]) * q + C[5])
+            / ((((D[0] * q + D[1]) * q + D[2]) * q + D[3]) * q + 1.0)
+    } else if p <= 1.0 - LOW {
+        let q = p - 0.5;
+        let r = q * q;
+        (((((A[0] * r + A[1]) * r + A[2]) * r + A[3]) * r + A[4]) * r + A[5]) * q
+            / (((((B[0] * r + B[1]) * r + B[2]) * r + B[3]) * r + B[4]) * r + 1.0)
+    } else {
+        let q = (-2.0 * (1.0 - p).ln()).sqrt();
+        -(((((C[0] * q + C[1]) * q + C[2]) * q + C[3]) * q + C[4]) * q + C[5])
+            / ((((D[0] * q + D[1]) * q + D[2]) * q + D[3]) * q + 1.0)
+    }
 }
 
 /// A reading from a noise-free value, its relative noise and a standard normal deviate.
 #[inline]
 pub fn reading(value: f64, rel_noise: f64, z: f64) -> u16 {
-    (value + rel_noise * value * z).round().clamp(0.0, 4095.0) as u16
+    // Round half up; `as` saturates, the clamp keeps the firmware's range.
+    ((value + rel_noise * value * z).clamp(0.0, 4095.0) + 0.5) as u16
 }
 
 #[cfg(test)]
@@ -159,7 +236,7 @@ mod tests {
         let n = 100_000;
         let (mut s, mut s2) = (0.0, 0.0);
         for _ in 0..n {
-            let z = gaussian(rng.next_u32(), rng.next_u32());
+            let z = gaussian(rng.next_u32());
             s += z;
             s2 += z * z;
         }
@@ -167,5 +244,19 @@ mod tests {
         let var = s2 / f64::from(n) - mean * mean;
         assert!(mean.abs() < 0.02, "{mean}");
         assert!((var - 1.0).abs() < 0.02, "{var}");
+        // Known quantiles.
+        assert!(gaussian(u32::MAX / 2).abs() < 1e-8);
+        let p975 = (0.975 * 4_294_967_296.0 - 0.5) as u32;
+        assert!(
+            (gaussian(p975) - 1.959_964).abs() < 1e-5,
+            "{}",
+            gaussian(p975)
+        );
+        let p01 = (0.01 * 4_294_967_296.0 - 0.5) as u32;
+        assert!(
+            (gaussian(p01) + 2.326_348).abs() < 1e-5,
+            "{}",
+            gaussian(p01)
+        );
     }
 }

@@ -12,7 +12,7 @@
 //! let world = World::builtin("world1")?;     // or World::from_file(path) / from_toml_str / load
 //! let mut sim = Sim::new(&world, 42);          // run 0; Sim::with_config(&world, seed, cfg)
 //! sim.set_wheel_speeds(500, 500);              // steps/s
-//! sim.advance(CONTROL_PERIOD);                 // 192 ms = 12 fixed 16 ms substeps
+//! sim.advance(CONTROL_PERIOD);                 // 192 ms = 8 fixed 24 ms substeps
 //! let ir: [u16; 8] = sim.proximity();          // ps0..ps7, 0..4095, with table noise
 //! let img: Vec<u16> = sim.camera(15, 3, 0.3);  // RGB565, row-major
 //! let st = sim.supervisor();                   // time, doors, finished, collisions, pose
@@ -32,7 +32,7 @@
 //!
 //! # Time
 //!
-//! The sim advances in fixed 16 ms substeps ([`SUBSTEP`]); 192 ms is exactly 12. `advance(dt)`
+//! The sim advances in fixed 24 ms substeps ([`SUBSTEP`]); 192 ms is exactly 8. `advance(dt)`
 //! adds `dt` to an exact nanosecond clock and runs every substep whose end has been reached,
 //! so `advance(a); advance(b)` is bit-identical to `advance(a + b)` for any `a`, `b`, and
 //! `advance(0)` does nothing. Wheel speeds set between substeps apply from the next one.
@@ -61,10 +61,10 @@
 //! * **Kinematics** are exact circular arcs for constant wheel speeds (v = r(ωl+ωr)/2,
 //!   ω = r(ωr−ωl)/L), with the per-substep displacement and rotation precomputed when the
 //!   speeds change — no trigonometry per substep.
-//! * **Contacts** are exact push-out: after each 16 ms substep the body is projected out of
+//! * **Contacts** are exact push-out: after each 24 ms substep the body is projected out of
 //!   every penetrated shape (closest point, up to 8 passes); if that fails (a wedge), it stays
 //!   where it was, which was free. At the top speed (1100 steps/s ≈ 0.142 m/s) a substep moves
-//!   2.3 mm ≪ the 37 mm radius, so the centre can never cross a segment: no tunnelling, no
+//!   3.4 mm ≪ the 37 mm radius, so the centre can never cross a segment: no tunnelling, no
 //!   interpenetration (tolerance 1 nm). Robots do not push each other: each moves against the
 //!   others as obstacles. Doors close only when nothing overlaps them.
 //! * **Rays** (IR, camera) are closed-form against segments, discs and oriented boxes

@@ -18,14 +18,15 @@ pub const BODY_RADIUS: f64 = 0.037;
 pub const WHEEL_RADIUS: f64 = 0.0205;
 /// Wheel separation (m).
 pub const AXLE: f64 = 0.053;
-/// The fixed physics substep: 16 ms, so one 192 ms control period is exactly 12 substeps.
-pub const SUBSTEP: Duration = Duration::from_millis(16);
+/// The fixed physics substep: 24 ms, so one 192 ms control period is exactly 8 substeps.
+pub const SUBSTEP: Duration = Duration::from_millis(SUBSTEP_MS as u64);
+const SUBSTEP_MS: i64 = 24;
 /// The paper's control period (§4.2): 192 ms.
 pub const CONTROL_PERIOD: Duration = Duration::from_millis(192);
-const SUBSTEP_NS: u64 = 16_000_000;
-const SUBSTEP_S: f64 = 0.016;
+const SUBSTEP_NS: u64 = SUBSTEP_MS as u64 * 1_000_000;
+const SUBSTEP_S: f64 = SUBSTEP_MS as f64 / 1000.0;
 /// Substeps per control period.
-pub const SUBSTEPS_PER_TICK: u64 = 12;
+pub const SUBSTEPS_PER_TICK: u64 = 8;
 /// Rad/s per speed unit for real e-puck steps/s: 2π / 1000.
 pub const RAD_PER_STEP: f64 = std::f64::consts::TAU / 1000.0;
 /// Rad/s per speed unit in the paper's Webots setup (§3): 0.00683.
@@ -35,9 +36,11 @@ pub const CONTACT_EPS: f64 = 1e-4;
 /// Penetration tolerance of the push-out (m).
 const PEN_TOL: f64 = 1e-9;
 /// How far a robot may move before its neighbour list is rebuilt (m).
-const NBR_MARGIN: f64 = 0.05;
+const NBR_MARGIN: f64 = 0.1;
 /// Radius around the robot centre that the IR and contacts can reach (m).
 const NBR_REACH: f64 = 0.11;
+/// Longest wall piece (m).
+const WALL_PIECE: f64 = 0.5;
 /// E-puck colour for the camera.
 pub const EPUCK_COLOUR: [u8; 3] = [60, 130, 70];
 
@@ -180,8 +183,23 @@ pub struct SupervisorStatus {
 pub struct TrajectoryPoint {
     /// Seconds since the start of the run.
     pub t: f64,
-    /// Pose.
-    pub pose: Pose,
+    /// x (m).
+    pub x: f64,
+    /// y (m).
+    pub y: f64,
+    /// Heading as a unit vector `(cos, sin)` (no trigonometry in the loop).
+    pub heading: [f64; 2],
+}
+
+impl TrajectoryPoint {
+    /// The pose (heading in radians).
+    pub fn pose(&self) -> Pose {
+        Pose {
+            x: self.x,
+            y: self.y,
+            heading: self.heading[1].atan2(self.heading[0]),
+        }
+    }
 }
 
 /// The run's log for pictures.
@@ -256,6 +274,7 @@ struct Arc {
     dx: f64,
     dy: f64,
     rot: V2,
+    chord: f64,
     moving: bool,
 }
 
@@ -268,7 +287,15 @@ struct Robot {
     steps_milli: [i64; 2],
     nbr_centre: V2,
     nbr: Vec<u32>,
+    /// A lower bound on the gap (m) between the body and every active solid static shape,
+    /// capped at [`GAP_CAP`]; kept up to date by subtracting each substep's displacement.
+    gap: f64,
 }
+
+/// The cap on [`Robot::gap`]: shapes beyond the neighbour list are at least this far.
+const GAP_CAP: f64 = NBR_REACH - BODY_RADIUS;
+/// How far beyond the body surface an IR ray can reach (sensor radius ≤ 0.034 + 0.07 range).
+const IR_REACH: f64 = 0.034 + 0.07 - BODY_RADIUS;
 
 impl Robot {
     fn new(p: V2, heading: f64) -> Robot {
@@ -283,6 +310,7 @@ impl Robot {
             steps_milli: [0; 2],
             nbr_centre: V2::new(f64::INFINITY, f64::INFINITY),
             nbr: Vec::new(),
+            gap: f64::NEG_INFINITY,
         }
     }
 }
@@ -296,7 +324,7 @@ struct Wanderer {
 /// Stream ids for the seeded ChaCha8 generators (one per purpose and run).
 const STREAM_PLACE: u64 = 1;
 const STREAM_WANDER: u64 = 2;
-const STREAM_NOISE: u64 = 3;
+const STREAM_NOISE: u64 = 4; // and 5 for reads between control ticks
 
 /// The simulator of one world with one mission robot (robot 0), implementing [`Body`].
 #[derive(Debug, Clone)]
@@ -312,12 +340,15 @@ pub struct Sim {
     wanderers: Vec<Wanderer>,
     wander_rng: ChaCha8Rng,
     noise_rng: ChaCha8Rng,
+    noise_stream: u64,
+    finish_box: Option<(V2, V2)>,
     time_ns: u64,
     substeps: u64,
     ir_cache: Option<(u64, [u16; 8])>,
     ir_dirs: Vec<(V2, V2)>,
     cam_cache: (u16, u32, Vec<V2>),
-    cand: Vec<u32>,
+    cam_rows: (u16, u16, u32, Vec<f64>),
+    cand: Vec<(f64, u32)>,
     room: Option<usize>,
     touching: bool,
     vmax_high: bool,
@@ -362,11 +393,14 @@ impl Sim {
             wanderers: Vec::new(),
             wander_rng: rng.clone(),
             noise_rng: rng,
+            noise_stream: 0,
+            finish_box: None,
             time_ns: 0,
             substeps: 0,
             ir_cache: None,
             ir_dirs,
             cam_cache: (0, 0, Vec::new()),
+            cam_rows: (0, 0, 0, Vec::new()),
             cand: Vec::new(),
             room: None,
             touching: false,
@@ -397,18 +431,42 @@ impl Sim {
         self.vmax_high = false;
         self.wander_rng = self.rng_for(run, STREAM_WANDER);
         self.noise_rng = self.rng_for(run, STREAM_NOISE);
+        self.noise_stream = self.noise_rng.get_stream();
+        self.finish_box = self.world.finish.as_ref().map(|f| {
+            let (a, b) = (V2::from_arr(f.a), V2::from_arr(f.b));
+            let m = V2::new(0.01, 0.01);
+            (
+                V2::new(a.x.min(b.x), a.y.min(b.y)) - m,
+                V2::new(a.x.max(b.x), a.y.max(b.y)) + m,
+            )
+        });
         let mut rng = self.rng_for(run, STREAM_PLACE);
         let w = &self.world;
         let mut statics = Vec::new();
         for s in &w.walls {
-            let g = Geom::Segment {
-                a: V2::from_arr(s.a),
-                b: V2::from_arr(s.b),
-            };
-            statics.push(Static::new(g, s.colour, s.height, StaticKind::Wall));
+            // Long walls are cut into pieces of at most WALL_PIECE so that the camera's and
+            // the neighbour lists' culling stays tight. Contacts are unchanged.
+            let (a, b) = (V2::from_arr(s.a), V2::from_arr(s.b));
+            let n = ((b - a).norm() / WALL_PIECE).ceil().max(1.0) as usize;
+            for k in 0..n {
+                let g = Geom::Segment {
+                    a: a + (b - a) * (k as f64 / n as f64),
+                    b: if k + 1 == n {
+                        b
+                    } else {
+                        a + (b - a) * ((k + 1) as f64 / n as f64)
+                    },
+                };
+                statics.push(Static::new(g, s.colour, s.height, StaticKind::Wall));
+            }
         }
         for b in &w.boxes {
-            statics.push(Static::new(box_geom(b), b.colour, b.height, StaticKind::Obstacle));
+            statics.push(Static::new(
+                box_geom(b),
+                b.colour,
+                b.height,
+                StaticKind::Obstacle,
+            ));
         }
         for c in &w.cylinders {
             let g = Geom::Circle {
@@ -431,7 +489,12 @@ impl Sim {
                 a: V2::from_arr(d.a),
                 b: V2::from_arr(d.b),
             };
-            statics.push(Static::new(g, d.colour, default_door_height(w), StaticKind::Door));
+            statics.push(Static::new(
+                g,
+                d.colour,
+                default_door_height(w),
+                StaticKind::Door,
+            ));
         }
         self.statics = statics;
         self.robots.clear();
@@ -455,9 +518,12 @@ impl Sim {
             let half = t.size / 2.0;
             let c = match (t.at, t.region) {
                 (Some(p), _) => V2::from_arr(p),
-                (None, Some(r)) => {
-                    self.free_spot(&mut rng, &r, half * std::f64::consts::SQRT_2, clearance * 4.0)
-                }
+                (None, Some(r)) => self.free_spot(
+                    &mut rng,
+                    &r,
+                    half * std::f64::consts::SQRT_2,
+                    clearance * 4.0,
+                ),
                 (None, None) => V2::default(),
             };
             let g = match t.shape {
@@ -523,6 +589,9 @@ impl Sim {
                 });
             }
         }
+        for i in 0..self.robots.len() {
+            self.recompute_gap(i);
+        }
         let target_gap = self.target_gap();
         self.status = SupervisorStatus {
             run,
@@ -553,7 +622,11 @@ impl Sim {
 
     fn try_free_spot(&self, rng: &mut ChaCha8Rng, region: &Rect, r: f64, gap: f64) -> Option<V2> {
         let sample = |rng: &mut ChaCha8Rng, lo: f64, hi: f64| {
-            if lo < hi { rng.random_range(lo..hi) } else { (lo + hi) / 2.0 }
+            if lo < hi {
+                rng.random_range(lo..hi)
+            } else {
+                (lo + hi) / 2.0
+            }
         };
         for attempt in 0..2000 {
             let g = if attempt < 1000 { gap } else { 0.0 };
@@ -623,6 +696,7 @@ impl Sim {
         r.p = p;
         r.h = V2::from_angle(heading);
         r.nbr_centre = V2::new(f64::INFINITY, f64::INFINITY);
+        self.recompute_gap(0);
         self.ir_cache = None;
         self.room = self.world.room_of(p).or(self.room);
         true
@@ -636,6 +710,16 @@ impl Sim {
         s.room = self.room;
         s.target_gap = self.target_gap();
         s
+    }
+
+    /// Has the robot crossed the finish line this run? (cheap; also in [`Self::supervisor`])
+    pub fn finished(&self) -> bool {
+        self.status.finished
+    }
+
+    /// Has the robot reached the target this run? (cheap; also in [`Self::supervisor`])
+    pub fn target_reached(&self) -> bool {
+        self.status.target_reached
     }
 
     /// The current run's trajectory log.
@@ -657,10 +741,12 @@ impl Sim {
 
     fn record_point(&mut self) {
         if self.cfg.record_trajectory {
-            let pose = self.pose();
+            let r = &self.robots[0];
             self.trajectory.points.push(TrajectoryPoint {
                 t: self.time_ns as f64 * 1e-9,
-                pose,
+                x: r.p.x,
+                y: r.p.y,
+                heading: [r.h.x, r.h.y],
             });
         }
     }
@@ -688,6 +774,7 @@ impl Sim {
             dx,
             dy,
             rot: V2::new(c, s),
+            chord: dx.hypot(dy),
             moving: l != 0 || r != 0,
         };
     }
@@ -701,8 +788,7 @@ impl Sim {
         let mut list = std::mem::take(&mut self.robots[i].nbr);
         list.clear();
         for (k, s) in self.statics.iter().enumerate() {
-            if s.solid && (s.bc - c).norm() - s.br <= reach && s.geom.signed_distance(c) <= reach
-            {
+            if s.solid && (s.bc - c).norm() - s.br <= reach && s.geom.signed_distance(c) <= reach {
                 list.push(k as u32);
             }
         }
@@ -713,9 +799,9 @@ impl Sim {
 
     /// Resolve robot `i` at `p` against solid statics and other robots; `None` if it cannot
     /// be made free of penetration.
-    fn resolve(&self, i: usize, mut p: V2, prev: V2) -> Option<V2> {
+    fn resolve(&self, i: usize, mut p: V2, prev: V2, statics: bool) -> Option<V2> {
         let r = BODY_RADIUS;
-        let nbr = &self.robots[i].nbr;
+        let nbr: &[u32] = if statics { &self.robots[i].nbr } else { &[] };
         for _ in 0..8 {
             let mut pushed = false;
             for &k in nbr {
@@ -768,15 +854,24 @@ impl Sim {
         None
     }
 
-    fn clearance(&self, i: usize) -> f64 {
+    /// Recompute robot `i`'s exact gap to the solid statics (capped at [`GAP_CAP`]).
+    fn recompute_gap(&mut self, i: usize) {
+        self.refresh_nbr(i);
         let p = self.robots[i].p;
-        let mut best = f64::INFINITY;
+        let mut best = GAP_CAP;
         for &k in &self.robots[i].nbr {
             let s = &self.statics[k as usize];
             if s.active {
                 best = best.min(s.geom.signed_distance(p) - BODY_RADIUS);
             }
         }
+        self.robots[i].gap = best;
+    }
+
+    /// Gap between robot `i` and the nearest other robot.
+    fn robot_gap(&self, i: usize) -> f64 {
+        let p = self.robots[i].p;
+        let mut best = f64::INFINITY;
         for (j, o) in self.robots.iter().enumerate() {
             if j != i {
                 best = best.min((o.p - p).norm() - 2.0 * BODY_RADIUS);
@@ -788,8 +883,8 @@ impl Sim {
     fn move_robot(&mut self, i: usize) {
         let rb = &mut self.robots[i];
         let (l, r) = rb.wheels;
-        rb.steps_milli[0] += i64::from(l) * 16;
-        rb.steps_milli[1] += i64::from(r) * 16;
+        rb.steps_milli[0] += i64::from(l) * SUBSTEP_MS;
+        rb.steps_milli[1] += i64::from(r) * SUBSTEP_MS;
         if !rb.arc.moving {
             return;
         }
@@ -799,9 +894,29 @@ impl Sim {
         let nh = h.rot(rb.arc.rot);
         rb.h = nh * (1.5 - 0.5 * nh.norm2());
         rb.p = np;
+        // Far from every static shape, only other robots can be in the way; the gap bound
+        // says when the exact push-out against statics is needed (same result either way).
+        let far = rb.gap > rb.arc.chord + 2.0 * CONTACT_EPS;
         self.refresh_nbr(i);
-        let p = self.resolve(i, np, prev).unwrap_or(prev);
+        if far {
+            let chord = self.robots[i].arc.chord;
+            let (p, moved) = if self.robots.len() == 1 {
+                (np, chord)
+            } else {
+                let p = self.resolve(i, np, prev, false).unwrap_or(prev);
+                (p, if p == np { chord } else { (p - prev).norm() })
+            };
+            let moved = moved * (1.0 + 1e-9) + 1e-12;
+            if moved + CONTACT_EPS < self.robots[i].gap {
+                let rb = &mut self.robots[i];
+                rb.p = p;
+                rb.gap -= moved;
+                return;
+            }
+        }
+        let p = self.resolve(i, np, prev, true).unwrap_or(prev);
         self.robots[i].p = p;
+        self.recompute_gap(i);
     }
 
     fn substep(&mut self) {
@@ -812,8 +927,10 @@ impl Sim {
         }
         let p = self.robots[0].p;
         // Physical contacts (ground truth).
-        self.refresh_nbr(0);
-        let touching = self.clearance(0) <= CONTACT_EPS;
+        if self.robots[0].gap == f64::NEG_INFINITY {
+            self.recompute_gap(0);
+        }
+        let touching = self.robots[0].gap <= CONTACT_EPS || self.robot_gap(0) <= CONTACT_EPS;
         if touching && !self.touching {
             self.status.contacts += 1;
             self.trajectory.contacts.push([p.x, p.y]);
@@ -833,8 +950,12 @@ impl Sim {
             }
         }
         // Finish line.
-        if let Some(f) = &self.world.finish
+        if let (Some(f), Some((lo, hi))) = (&self.world.finish, self.finish_box)
             && !self.status.finished
+            && p.x >= lo.x
+            && p.x <= hi.x
+            && p.y >= lo.y
+            && p.y <= hi.y
             && segments_cross(prev, p, V2::from_arr(f.a), V2::from_arr(f.b))
         {
             self.status.finished = true;
@@ -854,6 +975,9 @@ impl Sim {
         let si = self.doors[d];
         self.statics[si].active = true;
         self.status.doors_passed += 1;
+        for i in 0..self.robots.len() {
+            self.recompute_gap(i);
+        }
         // Nothing may be inside the door as it closes.
         let g = self.statics[si].geom;
         for i in 1..self.robots.len() {
@@ -886,6 +1010,7 @@ impl Sim {
             }
             None => self.robots[i].p = old,
         }
+        self.recompute_gap(i);
     }
 
     /// Every 192 ms of simulated time: the wanderers' control, the supervisor's room rule and
@@ -941,15 +1066,43 @@ impl Sim {
         let mut out = [0u16; 8];
         let mut zs = [0.0f64; 8];
         if noise {
+            // Noise is addressed by time, not by how often the sensors are read: 8 words per
+            // reading, at the control tick's slot (sequential ticks never seek) or, for reads
+            // between ticks, in a separate stream at the substep's slot.
             let rng = &mut self.noise_rng;
-            rng.set_word_pos(u128::from(self.substeps) * 16);
-            for k in 0..4 {
-                let (a, b, c, d) = (rng.next_u32(), rng.next_u32(), rng.next_u32(), rng.next_u32());
-                zs[2 * k] = gaussian(a, b);
-                zs[2 * k + 1] = gaussian(c, d);
+            let (stream, pos) = if self.substeps.is_multiple_of(SUBSTEPS_PER_TICK) {
+                (
+                    self.noise_stream,
+                    u128::from(self.substeps / SUBSTEPS_PER_TICK) * 8,
+                )
+            } else {
+                (self.noise_stream + 1, u128::from(self.substeps) * 8)
+            };
+            if rng.get_stream() != stream {
+                rng.set_stream(stream);
+            }
+            if rng.get_word_pos() != pos {
+                rng.set_word_pos(pos);
+            }
+            for z in &mut zs {
+                *z = gaussian(rng.next_u32());
             }
         }
         let rb = &self.robots[i];
+        let nbr: &[u32] = if rb.gap > IR_REACH { &[] } else { &rb.nbr };
+        let robots_near = self
+            .robots
+            .iter()
+            .enumerate()
+            .any(|(j, q)| j != i && (q.p - p).norm2() < (IR_REACH + 2.0 * BODY_RADIUS).powi(2));
+        if nbr.is_empty() && !robots_near {
+            // Nothing within reach: every sensor reads the table's last row.
+            let (v, n) = table.lookup(range);
+            for (s, z) in zs.iter().enumerate() {
+                out[s] = reading(v, n, if noise { *z } else { 0.0 });
+            }
+            return out;
+        }
         for (s, z) in zs.iter().enumerate() {
             let mut value = 0.0;
             let mut rel = 0.0;
@@ -958,7 +1111,7 @@ impl Sim {
                 let o = p + pos.rot(h);
                 let u = dir.rot(h);
                 let mut best = range;
-                for &k in &rb.nbr {
+                for &k in nbr {
                     let st = &self.statics[k as usize];
                     if st.active
                         && let Some(t) = st.geom.ray(o, u, best)
@@ -1023,10 +1176,21 @@ impl Sim {
             if wedge && (rel.dot(h) < -s.br || rel.dot(nl) > s.br || rel.dot(nr) < -s.br) {
                 continue;
             }
-            cand.push(k as u32);
+            cand.push((s.geom.signed_distance(o).max(0.0), k as u32));
         }
+        // Nearest first, so each column stops at the first shape that cannot beat its hit.
+        cand.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         let range = self.cfg.camera_range;
-        let tanv = half.tan() * f64::from(height) / f64::from(width);
+        let rkey = (width, height, fov.to_bits());
+        if (self.cam_rows.0, self.cam_rows.1, self.cam_rows.2) != rkey {
+            // Elevation slope of each row's centre (pinhole, square pixels).
+            let tanv = half.tan() * f64::from(height) / f64::from(width);
+            let slopes = (0..height)
+                .map(|r| (1.0 - (2.0 * f64::from(r) + 1.0) / f64::from(height)) * tanv)
+                .collect();
+            self.cam_rows = (width, height, fov.to_bits(), slopes);
+        }
+        let slopes = std::mem::take(&mut self.cam_rows.3);
         let cam_h = self.cfg.camera_height;
         let floor = rgb565(self.world.floor_colour);
         let sky = rgb565(self.world.sky_colour);
@@ -1035,7 +1199,10 @@ impl Sim {
             let u = d.rot(h);
             let mut best = range;
             let mut hit: Option<([u8; 3], f64)> = None;
-            for &k in &cand {
+            for &(dmin, k) in &cand {
+                if dmin >= best {
+                    break;
+                }
                 let s = &self.statics[k as usize];
                 if let Some(t) = s.geom.ray(o, u, best) {
                     best = t;
@@ -1051,9 +1218,7 @@ impl Sim {
                 }
             }
             let fwd = best * d.x;
-            for row in 0..usize::from(height) {
-                let ndc = 1.0 - (2.0 * row as f64 + 1.0) / f64::from(height);
-                let slope = ndc * tanv;
+            for (row, &slope) in slopes.iter().enumerate() {
                 let px = if slope < 0.0 && cam_h / -slope < fwd {
                     floor
                 } else {
@@ -1068,6 +1233,7 @@ impl Sim {
         }
         self.cand = cand;
         self.cam_cache.2 = dirs;
+        self.cam_rows.3 = slopes;
         img
     }
 }
@@ -1128,10 +1294,7 @@ impl Body for Sim {
 
     fn steps(&self) -> [i32; 2] {
         let s = self.robots[0].steps_milli;
-        [
-            s[0].div_euclid(1000) as i32,
-            s[1].div_euclid(1000) as i32,
-        ]
+        [s[0].div_euclid(1000) as i32, s[1].div_euclid(1000) as i32]
     }
 
     fn set_steps(&mut self, left: i32, right: i32) {

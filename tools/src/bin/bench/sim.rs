@@ -46,6 +46,7 @@ pub fn run() -> anyhow::Result<()> {
         "sim_us_per_cycle={:.3}",
         total_wall * 1e6 / total_cycles.max(1) as f64
     );
+    println!("sim_cycles={total_cycles}");
     println!("sim_runs={runs}");
     println!("sim_runs_finished={finished}");
     Ok(())
