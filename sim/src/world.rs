@@ -729,9 +729,9 @@ impl World {
         }
         for (i, w) in self.wanderers.iter().enumerate() {
             let f = format!("wanderers[{i}]");
-            if !(w.follow_robot && !self.rooms.is_empty()) {
-                place(&f, &w.at, &w.region)?;
-            } else if w.at.is_some() || w.region.is_some() {
+            // A follower may omit its start: it starts in the robot's room.
+            let optional = w.follow_robot && !self.rooms.is_empty();
+            if !optional || w.at.is_some() || w.region.is_some() {
                 place(&f, &w.at, &w.region)?;
             }
             if !(0..=1100).contains(&w.speed) {
