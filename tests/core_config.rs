@@ -1,0 +1,62 @@
+//! The shipped `config/epuckd.toml` documents exactly the defaults, and bad files are
+//! rejected with one line naming the file and the key.
+
+use std::path::Path;
+
+use epuckd::config::Config;
+
+#[test]
+fn shipped_config_equals_defaults() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/epuckd.toml");
+    let cfg = Config::load(&path).unwrap();
+    assert_eq!(cfg, Config::default());
+}
+
+#[test]
+fn shipped_config_sets_every_default_key() {
+    // every key of the default configuration appears in the shipped file, so it documents
+    // all knobs
+    let text =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("config/epuckd.toml"))
+            .unwrap();
+    let shipped: toml::Table = toml::from_str(&text).unwrap();
+    let defaults: toml::Table = toml::from_str(&Config::default().to_toml_string()).unwrap();
+    fn walk(d: &toml::Table, s: &toml::Table, path: &str) {
+        for (k, v) in d {
+            let p = format!("{path}{k}");
+            let sv = s
+                .get(k)
+                .unwrap_or_else(|| panic!("config/epuckd.toml lacks {p}"));
+            if let (Some(dt), Some(st)) = (v.as_table(), sv.as_table()) {
+                walk(dt, st, &format!("{p}."));
+            }
+        }
+    }
+    walk(&defaults, &shipped, "");
+}
+
+#[test]
+fn bad_files_name_file_and_key() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("bad.toml");
+    std::fs::write(&p, "[rl.obstacle]\norientation_stepp = 0.1\n").unwrap();
+    let e = Config::load(&p).unwrap_err().to_string();
+    assert!(
+        e.contains("bad.toml") && e.contains("orientation_stepp"),
+        "{e}"
+    );
+    assert!(e.contains("[rl.obstacle]"), "{e}");
+    std::fs::write(&p, "[antibody]\nlimits = \"tiny\"\n").unwrap();
+    let e = Config::load(&p).unwrap_err().to_string();
+    assert!(e.contains("tiny"), "{e}");
+    std::fs::write(&p, "[perception]\nantigens = 10\n").unwrap();
+    let e = Config::load(&p).unwrap_err().to_string();
+    assert!(e.contains("8 or 9"), "{e}");
+    std::fs::write(&p, "[ais]\nk1 = nan\n").unwrap();
+    let e = Config::load(&p).unwrap_err().to_string();
+    assert!(e.contains("ais.k1"), "{e}");
+    let e = Config::load(&dir.path().join("missing.toml"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("missing.toml"), "{e}");
+}
