@@ -80,7 +80,7 @@ impl Config {
         let cfg: Config = toml::from_str(text).map_err(|e| {
             let (line, table) = match e.span() {
                 Some(span) => {
-                    let before = &text[..span.start.min(text.len())];
+                    let before = text.get(..span.start).unwrap_or(text);
                     (before.matches('\n').count() + 1, enclosing_table(before))
                 }
                 None => (0, None),

@@ -447,3 +447,156 @@ impl Controller for HandDesignedController {
         }
     }
 }
+
+/// The five controllers of the STL experiments (§6.4, §6.5): the four AIS systems and the
+/// hand-designed controller. Parses from `sie`, `srl`, `uie`, `url`, `hdc`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ControllerKind {
+    /// Seeded, idiotypic effects.
+    Sie,
+    /// Seeded, RL only.
+    Srl,
+    /// Unseeded, idiotypic effects.
+    Uie,
+    /// Unseeded, RL only.
+    Url,
+    /// Hand-designed controller.
+    Hdc,
+}
+
+impl ControllerKind {
+    /// The AIS system, or `None` for the HDC.
+    pub const fn system(self) -> Option<System> {
+        match self {
+            ControllerKind::Sie => Some(System::Sie),
+            ControllerKind::Srl => Some(System::Srl),
+            ControllerKind::Uie => Some(System::Uie),
+            ControllerKind::Url => Some(System::Url),
+            ControllerKind::Hdc => None,
+        }
+    }
+
+    /// Needs a seeds file.
+    pub const fn needs_seeds(self) -> bool {
+        matches!(self, ControllerKind::Sie | ControllerKind::Srl)
+    }
+
+    /// Lower-case name.
+    pub const fn name(self) -> &'static str {
+        match self {
+            ControllerKind::Sie => "sie",
+            ControllerKind::Srl => "srl",
+            ControllerKind::Uie => "uie",
+            ControllerKind::Url => "url",
+            ControllerKind::Hdc => "hdc",
+        }
+    }
+}
+
+impl std::str::FromStr for ControllerKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s.to_ascii_lowercase().as_str() {
+            "sie" => Ok(ControllerKind::Sie),
+            "srl" => Ok(ControllerKind::Srl),
+            "uie" => Ok(ControllerKind::Uie),
+            "url" => Ok(ControllerKind::Url),
+            "hdc" => Ok(ControllerKind::Hdc),
+            _ => Err(format!(
+                "unknown controller {s:?}: expected sie, srl, uie, url or hdc"
+            )),
+        }
+    }
+}
+
+impl std::fmt::Display for ControllerKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// Any of the five controllers behind one type (for the daemon and the experiments).
+#[derive(Debug, Clone)]
+pub enum AnyController {
+    /// One of the AIS systems.
+    Ais(Box<AisController>),
+    /// The hand-designed controller.
+    Hdc(Box<HandDesignedController>),
+}
+
+impl AnyController {
+    /// Build `kind` with an RNG seeded from `seed`; SIE and SRL need `seeds`.
+    pub fn new(
+        cfg: &Config,
+        kind: ControllerKind,
+        seeds: Option<&SeedsFile>,
+        seed: u64,
+    ) -> Result<AnyController, AisError> {
+        Ok(match kind.system() {
+            Some(system) => AnyController::Ais(Box::new(AisController::for_system(
+                cfg, system, seeds, seed,
+            )?)),
+            None => AnyController::Hdc(Box::new(HandDesignedController::new(cfg, seed))),
+        })
+    }
+
+    /// Start a new run, keeping what was learned.
+    pub fn begin_run(&mut self) {
+        match self {
+            AnyController::Ais(c) => c.begin_run(),
+            AnyController::Hdc(c) => c.begin_run(),
+        }
+    }
+
+    /// True once the stop test fired in this run.
+    pub fn target_found(&self) -> bool {
+        match self {
+            AnyController::Ais(c) => c.target_found(),
+            AnyController::Hdc(c) => c.target_found(),
+        }
+    }
+
+    /// The AIS controller, if this is one.
+    pub fn ais(&self) -> Option<&AisController> {
+        match self {
+            AnyController::Ais(c) => Some(c),
+            AnyController::Hdc(_) => None,
+        }
+    }
+
+    /// The AIS controller, mutably, if this is one.
+    pub fn ais_mut(&mut self) -> Option<&mut AisController> {
+        match self {
+            AnyController::Ais(c) => Some(c),
+            AnyController::Hdc(_) => None,
+        }
+    }
+
+    /// Idiotypic difference rate of the current run (zero steps for the HDC).
+    pub fn run_difference_rate(&self) -> DifferenceRate {
+        self.ais()
+            .map_or_else(DifferenceRate::default, |c| c.run_difference_rate())
+    }
+}
+
+impl Controller for AnyController {
+    fn plan(&self) -> SensorRequest {
+        match self {
+            AnyController::Ais(c) => c.plan(),
+            AnyController::Hdc(c) => c.plan(),
+        }
+    }
+    fn wants_camera(&self, frame: &SensorFrame) -> bool {
+        match self {
+            AnyController::Ais(c) => c.wants_camera(frame),
+            AnyController::Hdc(c) => c.wants_camera(frame),
+        }
+    }
+    fn step(&mut self, frame: &SensorFrame) -> Step {
+        match self {
+            AnyController::Ais(c) => c.step(frame),
+            AnyController::Hdc(c) => c.step(frame),
+        }
+    }
+}

@@ -60,3 +60,23 @@ fn bad_files_name_file_and_key() {
         .to_string();
     assert!(e.contains("missing.toml"), "{e}");
 }
+
+mod props {
+    use epuckd::config::Config;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// Random text never panics the config loader.
+        #[test]
+        fn random_toml_never_panics(text in "\\PC{0,200}") {
+            let _ = Config::from_toml_str(&text, "fuzz.toml");
+        }
+
+        /// Random bytes around valid sections never panic either.
+        #[test]
+        fn near_valid_toml_never_panics(key in "[a-z_]{1,12}", val in "\\PC{0,12}") {
+            let text = format!("[ais]\n{key} = {val}\n[rl.obstacle]\nmin = -0.4\n");
+            let _ = Config::from_toml_str(&text, "fuzz.toml");
+        }
+    }
+}

@@ -442,3 +442,19 @@ fn nine_antigen_controller_runs() {
     assert_eq!(s.record.antigen, 8);
     assert_eq!(s.record.paratope.len(), 5);
 }
+
+#[test]
+fn any_controller_builds_all_five() {
+    use epuckd::controller::{AnyController, ControllerKind};
+    let cfg = Config::default();
+    let seeds = random_seeds(1);
+    for name in ["sie", "SRL", "uie", "url", "hdc"] {
+        let kind: ControllerKind = name.parse().unwrap();
+        let mut c = AnyController::new(&cfg, kind, Some(&seeds), 3).unwrap();
+        let (recs, _) = drive(&mut c, |c| c.begin_run(), 1, 200);
+        assert_eq!(recs.len(), 200);
+        assert_eq!(c.ais().is_some(), kind != ControllerKind::Hdc);
+    }
+    assert!("xyz".parse::<ControllerKind>().is_err());
+    assert!(AnyController::new(&cfg, ControllerKind::Sie, None, 3).is_err());
+}

@@ -215,3 +215,55 @@ fn loaded_file_seeds_the_ais() {
     }
     assert!(AisController::for_system(&cfg, System::Sie, None, 1).is_err());
 }
+
+mod props {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(128))]
+
+        /// Random bytes never panic the loader.
+        #[test]
+        fn random_text_never_panics(bytes in prop::collection::vec(any::<u8>(), 0..400)) {
+            let text = String::from_utf8_lossy(&bytes);
+            let _ = SeedsFile::from_json_str(&text, "fuzz.json");
+        }
+
+        /// Mutating one character of a valid file never panics, and a file that still loads
+        /// still validates.
+        #[test]
+        fn mutated_files_never_panic(pos in 0usize..4000, c in any::<char>()) {
+            let good = sample().to_json_string();
+            let mut chars: Vec<char> = good.chars().collect();
+            let i = pos % chars.len();
+            chars[i] = c;
+            let text: String = chars.into_iter().collect();
+            if let Ok(f) = SeedsFile::from_json_str(&text, "m.json") {
+                prop_assert!(f.validate().is_ok());
+            }
+        }
+
+        /// Random valid files round-trip exactly.
+        #[test]
+        fn random_files_round_trip(seed in any::<u64>(), t in 0.0f64..5000.0, e in -1e3f64..1e3) {
+            use rand::SeedableRng;
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+            let limits = epuckd::antibody::AntibodyLimits::stl();
+            let mut f = sample();
+            f.rng_seed = seed;
+            for (i, s) in f.sets.iter_mut().enumerate() {
+                s.t = t + i as f64;
+                for (j, a) in s.antibodies.iter_mut().enumerate() {
+                    *a = Some(SeedAntibody {
+                        antigen: j as u8,
+                        antibody: Antibody::random(&limits, &mut rng),
+                        e: e / (j as f64 + 1.0),
+                    });
+                }
+            }
+            let back = SeedsFile::from_json_str(&f.to_json_string(), "rt.json").unwrap();
+            prop_assert_eq!(back, f);
+        }
+    }
+}
