@@ -5,7 +5,7 @@
 //! used to seed the STL (§6.4: static turn S ≤ 100, every other S ≤ 400, reverse turn
 //! S ≥ 300).
 //!
-//! The wheel speeds each type produces every 192 ms are algorithm-notes §3.2 [PROPOSED], with
+//! The wheel speeds each type produces every 192 ms are algorithm-notes §3.2 \[PROPOSED\], with
 //! `cut(x) = x · (1 − A/100)` (a cut above 100 % runs the wheel backwards):
 //!
 //! | U | per step |

@@ -11,7 +11,7 @@
 //!   recoded 6, 7, 8.
 //! * **Target** antigens (0 unseen, 1 seen) need the camera, which is consulted only when no
 //!   obstacle is present (§4.2). The blue test, blob rule and zones are algorithm-notes §4.2
-//!   [PROPOSED]: a pixel is blue when `B ≥ 100 && B ≥ R + 40 && B ≥ G + 40`; blobs are
+//!   \[PROPOSED\]: a pixel is blue when `B ≥ 100 && B ≥ R + 40 && B ≥ G + 40`; blobs are
 //!   4-connected components; the target is seen when the largest blob has at least
 //!   `min_blob_px` pixels; its centroid column gives the zone (left / centre / right thirds of
 //!   the image, columns 0–4 / 5–9 / 10–14 for 15 columns).

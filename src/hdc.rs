@@ -2,7 +2,7 @@
 //! random wander to search for the target, a backward turn to escape collisions, and
 //! steering away from any detected obstacle, at slow speeds.
 //!
-//! Its rules are algorithm-notes §7 [PROPOSED], expressed with the antibody behaviours of
+//! Its rules are algorithm-notes §7 \[PROPOSED\], expressed with the antibody behaviours of
 //! Table 2 so both controllers share one wheel-speed model (same antigen front end, same
 //! 192 ms cycle):
 //!

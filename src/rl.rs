@@ -2,7 +2,7 @@
 //! Table 12), in the LTL (GA) and STL (AIS) scales.
 //!
 //! The fixed rows of Table 4 are knobs in [`TransitionScores`] (one table per phase). The
-//! rules the paper leaves open are algorithm-notes [PROPOSED] defaults:
+//! rules the paper leaves open are algorithm-notes \[PROPOSED\] defaults:
 //!
 //! * **1 → 1** (target kept, §2.3): [`TargetKeptRule::ZoneTrend`] gives 5 when the blob is in
 //!   the centre zone, 0 when it drifted out of the centre, 3 when it moves towards the centre,
