@@ -372,8 +372,9 @@ pub fn relative_fitness(f: &[f64]) -> Vec<f64> {
 }
 
 impl IdiotypicNetwork {
-    /// Build from explicit parts (the antibodies `[set][antigen]` and `P`); σ_j0 is taken
-    /// from `p`, the idiotope drawn with `rng`, every antibody gets the initial clones.
+    /// Build from explicit parts (the antibodies `[set][antigen]` and `P`); `P` is clamped to
+    /// `[p_min, p_max]`, σ_j0 taken from it, the idiotope drawn with `rng`, and every antibody
+    /// gets the initial clones.
     pub fn from_parts<R: Rng + ?Sized>(
         cfg: AisConfig,
         system: System,
@@ -397,6 +398,9 @@ impl IdiotypicNetwork {
         if let Some(x) = p.iter().find(|x| !x.is_finite()) {
             return Err(AisError::State(format!("paratope value {x} is not finite")));
         }
+        let (lo, hi) = (cfg.p_min, cfg.p_max);
+        let mut p = p;
+        p.apply(|x| *x = x.clamp(lo, hi));
         let sigma0 = column_means(&p);
         let mut net = IdiotypicNetwork {
             n: DMatrix::from_element(v, y, cfg.initial_clones),
@@ -414,7 +418,6 @@ impl IdiotypicNetwork {
             s2: vec![0.0; v],
             counters: Counters::default(),
         };
-        net.clamp_all();
         net.update_concentrations();
         net.refresh_idiotope(rng);
         Ok(net)
@@ -521,6 +524,14 @@ impl IdiotypicNetwork {
         };
         if snap.antibodies.iter().any(|r| r.len() != y) {
             return bad(format!("antibodies: expected {v} × {y} antibodies"));
+        }
+        let limits = snap.limits.limits();
+        for (i, row) in snap.antibodies.iter().enumerate() {
+            for (j, a) in row.iter().enumerate() {
+                a.validate(&limits).map_err(|e| {
+                    AisError::State(format!("antibodies[{i}][{j}].{}: {e}", e.attr()))
+                })?;
+            }
         }
         let p = rows_ok("paratope", &snap.paratope)?;
         let n = rows_ok("clones", &snap.clones)?;
@@ -697,11 +708,6 @@ impl IdiotypicNetwork {
         } else {
             self.c.fill(0.0);
         }
-    }
-
-    fn clamp_all(&mut self) {
-        let (lo, hi) = (self.cfg.p_min, self.cfg.p_max);
-        self.p.apply(|x| *x = x.clamp(lo, hi));
     }
 
     fn clamp_column(&mut self, j: usize) {
