@@ -525,7 +525,9 @@ impl IdiotypicNetwork {
         if snap.antibodies.iter().any(|r| r.len() != y) {
             return bad(format!("antibodies: expected {v} × {y} antibodies"));
         }
-        let limits = snap.limits.limits();
+        // Table 2 bounds every limit set (seeded antibodies obey their file's limits, new
+        // random ones `snap.limits`)
+        let limits = AntibodyLimits::table2();
         for (i, row) in snap.antibodies.iter().enumerate() {
             for (j, a) in row.iter().enumerate() {
                 a.validate(&limits).map_err(|e| {
