@@ -14,8 +14,8 @@ fn shipped_config_equals_defaults() {
 
 #[test]
 fn shipped_config_sets_every_default_key() {
-    // every key of the default configuration appears in the shipped file, so it documents
-    // all knobs
+    // every key of the core's default configuration appears in the shipped file, so it
+    // documents all knobs
     let text =
         std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("config/epuckd.toml"))
             .unwrap();
@@ -32,7 +32,16 @@ fn shipped_config_sets_every_default_key() {
             }
         }
     }
-    walk(&defaults, &shipped, "");
+    // the core's sections; other areas' sections (e.g. [daemon], [ga]) are documented in
+    // the same file by their owners
+    for section in ["perception", "antibody", "rl", "ais", "hdc"] {
+        let d = defaults[section].as_table().unwrap();
+        let s = shipped
+            .get(section)
+            .and_then(|v| v.as_table())
+            .unwrap_or_else(|| panic!("config/epuckd.toml lacks [{section}]"));
+        walk(d, s, &format!("{section}."));
+    }
 }
 
 #[test]
