@@ -944,4 +944,43 @@ mod tests {
         assert_eq!(report.summaries.len(), 2);
         assert!(report.summaries.iter().all(|s| s.outcome == Outcome::Found));
     }
+
+    #[tokio::test(start_paused = true)]
+    async fn connect_retries_with_backoff_and_yields_to_shutdown() {
+        let s = settings(None, None);
+        let (tx, mut rx) = mpsc::unbounded_channel();
+        let mut tries = 0;
+        let t0 = Instant::now();
+        let io = connect(
+            || {
+                tries += 1;
+                let ok = tries > 3;
+                async move {
+                    if ok {
+                        Ok(FakeRobot::default())
+                    } else {
+                        Err(LinkFault::new("no such device"))
+                    }
+                }
+            },
+            &s,
+            &mut rx,
+            &Notifier::disabled(),
+        )
+        .await;
+        assert!(io.is_some());
+        assert_eq!(tries, 4);
+        // 250 + 500 + 1000 ms of backoff.
+        assert_eq!(t0.elapsed(), Duration::from_millis(1750));
+
+        tx.send(Control::Shutdown).unwrap();
+        let none = connect(
+            || async { Err::<FakeRobot, _>(LinkFault::new("no such device")) },
+            &s,
+            &mut rx,
+            &Notifier::disabled(),
+        )
+        .await;
+        assert!(none.is_none());
+    }
 }

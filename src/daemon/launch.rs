@@ -1,0 +1,282 @@
+//! From a [`Config`] to a running daemon: the controller, the learned state, telemetry, the
+//! robot link (serial, TCP, or the virtual robot on the simulator over a loopback) and the
+//! loop. Used by `epuckd` itself and by `bench -- loop`.
+
+use std::io::Write;
+use std::path::PathBuf;
+use std::time::Duration;
+
+use epuck_sim::{Sim, World};
+use tokio::sync::mpsc;
+
+use crate::config::Config;
+use crate::frame::RobotModel;
+use crate::link::{BoxStream, LinkConfig, Session, Transport};
+use crate::proto::Protocol;
+use crate::virtual_robot::{self, Options, VirtualRobot};
+
+use super::config::{Endpoint, InvalidDaemonConfig, Pace};
+use super::io::Pilot;
+use super::engine::{self, Control, Daemon, DaemonError, LoopSettings, Report, RunStarts};
+use super::io::LinkFault;
+use super::notify::Notifier;
+use super::pilot::{AnyPilot, PilotError};
+use super::runs::RunLimits;
+use super::session_io::SessionIo;
+use super::shared_body::SharedBody;
+use super::sim_arena::SimArena;
+use super::state::{self, StateError};
+use super::telemetry::Telemetry;
+
+/// A hook that wraps the virtual robot's end of each new loopback stream (tests: fault
+/// injection, recording the bytes the robot receives).
+pub type StreamWrap = Box<dyn FnMut(BoxStream) -> BoxStream + Send>;
+
+/// What the caller provides besides the configuration.
+pub struct LaunchOptions {
+    /// systemd notifications.
+    pub notifier: Notifier,
+    /// Where run summaries and the total go.
+    pub out: Box<dyn Write + Send>,
+    /// Record per-cycle timing in the report (bench).
+    pub record_timing: bool,
+    /// Session knobs; the reconnect backoff is taken from `[daemon]`.
+    pub link: LinkConfig,
+    /// Sim only: wrap the robot's end of each loopback stream.
+    pub sim_wrap: Option<StreamWrap>,
+}
+
+impl Default for LaunchOptions {
+    fn default() -> Self {
+        LaunchOptions {
+            notifier: Notifier::disabled(),
+            out: Box::new(std::io::stdout()),
+            record_timing: false,
+            link: LinkConfig::default(),
+            sim_wrap: None,
+        }
+    }
+}
+
+impl std::fmt::Debug for LaunchOptions {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LaunchOptions")
+            .field("record_timing", &self.record_timing)
+            .field("link", &self.link)
+            .finish_non_exhaustive()
+    }
+}
+
+/// Why the daemon could not start (or could not save its state at the end).
+#[derive(Debug, thiserror::Error)]
+pub enum LaunchError {
+    /// A `[daemon]` value is unusable.
+    #[error(transparent)]
+    Config(#[from] InvalidDaemonConfig),
+    /// The controller could not be built (bad seeds file, ...).
+    #[error(transparent)]
+    Pilot(#[from] PilotError),
+    /// The state file could not be read or written.
+    #[error(transparent)]
+    State(#[from] StateError),
+    /// The state file does not fit the controller.
+    #[error("{path}: {message}")]
+    Resume {
+        /// The state file.
+        path: PathBuf,
+        /// What does not fit.
+        message: String,
+    },
+    /// The telemetry file could not be opened.
+    #[error("telemetry {path}: {source}")]
+    Telemetry {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// The simulator world could not be loaded.
+    #[error("world {name}: {message}")]
+    World {
+        /// `--world` as given.
+        name: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// The link could not be set up (a permanent problem, e.g. the sim loopback failing).
+    #[error("link: {0}")]
+    Link(String),
+    /// The loop ended with an error.
+    #[error(transparent)]
+    Daemon(#[from] DaemonError),
+}
+
+/// How the daemon ended.
+#[derive(Debug)]
+pub struct Finished {
+    /// The runs and totals; `None` when shut down before the robot was reached.
+    pub report: Option<Report>,
+    /// The controller at the end (tests look at its network).
+    pub pilot: AnyPilot,
+}
+
+/// The loop settings for a `[daemon]` section at `pace`.
+pub fn loop_settings(config: &Config, pace: Pace, record_timing: bool) -> LoopSettings {
+    let d = &config.daemon;
+    let speed = match pace {
+        Pace::Speed(x) => x,
+        Pace::Fast => 1.0,
+    };
+    LoopSettings {
+        tick: d.period().div_f64(speed),
+        missed_tick: d.missed_tick,
+        limits: RunLimits {
+            max_time: Duration::from_secs_f64(d.max_run_time_s),
+            max_collisions: d.max_collisions,
+            collision_threshold: config.perception.collision_threshold,
+            rho: d.rho,
+        },
+        runs: d.runs,
+        backoff_min: Duration::from_millis(d.reconnect_backoff_min_ms),
+        backoff_max: Duration::from_millis(d.reconnect_backoff_max_ms),
+        system: d.system,
+        state_path: d.state.clone(),
+        record_timing,
+    }
+}
+
+/// Build everything from `config` (its `[daemon]` section already layered with the command
+/// line) and run until the runs are done or `control` says stop.
+///
+/// Every input is checked before the robot is touched. `--fast` needs the caller's runtime
+/// to run on tokio's paused clock.
+pub async fn run(
+    config: &Config,
+    control: &mut mpsc::UnboundedReceiver<Control>,
+    opts: LaunchOptions,
+) -> Result<Finished, LaunchError> {
+    let d = &config.daemon;
+    d.validate()?;
+    let endpoint = d.endpoint()?;
+    let model = d.robot_model(&endpoint);
+    let pace = d.pace()?;
+    let speed = match pace {
+        Pace::Speed(x) => x,
+        Pace::Fast => 1.0,
+    };
+    let pilot = AnyPilot::build(config, d.system, &d.seeds, d.seed)?;
+    let resumed = match &d.state {
+        Some(p) => state::load(p, d.system)?,
+        None => None,
+    };
+    let runs_completed = resumed.as_ref().map_or(0, |s| s.runs_completed);
+    // Check that the state fits the controller before the robot is touched.
+    if let (Some(st), Some(path)) = (&resumed, &d.state) {
+        let mut probe = pilot.clone();
+        probe
+            .restore(st.controller.clone())
+            .map_err(|message| LaunchError::Resume {
+                path: path.clone(),
+                message,
+            })?;
+    }
+    let telemetry = match &d.telemetry {
+        Some(p) => Telemetry::open(p).map_err(|source| LaunchError::Telemetry {
+            path: p.clone(),
+            source,
+        })?,
+        None => Telemetry::off(),
+    };
+    let settings = loop_settings(config, pace, opts.record_timing);
+    let mut link = opts.link.clone();
+    link.reconnect_initial_ms = d.reconnect_backoff_min_ms;
+    link.reconnect_max_ms = d.reconnect_backoff_max_ms;
+    // A few attempts inside the session; the loop's own backoff (which also honours
+    // SIGTERM and pets the watchdog) takes over after that.
+    link.reconnect_attempts = 3;
+    let notifier = opts.notifier;
+
+    let (io, starts) = match &endpoint {
+        Endpoint::Sim => {
+            let world = World::load(&d.world).map_err(|e| LaunchError::World {
+                name: d.world.clone(),
+                message: e.to_string(),
+            })?;
+            let body = SharedBody::new(Sim::new(&world, d.seed), speed);
+            let arena = SimArena::new(body.clone(), runs_completed);
+            let robot = virtual_robot::shared(VirtualRobot::new(
+                body,
+                model,
+                Protocol::Sercom,
+                Options::default(),
+            ));
+            let connector = match opts.sim_wrap {
+                Some(wrap) => virtual_robot::loopback(robot, wrap),
+                None => virtual_robot::loopback(robot, |s| s),
+            };
+            let session = Session::open(connector, model, Protocol::Sercom, &link)
+                .await
+                .map_err(|e| LaunchError::Link(e.to_string()))?;
+            (
+                SessionIo::new(session),
+                RunStarts::Automatic(Box::new(arena)),
+            )
+        }
+        Endpoint::Serial(path) => {
+            let open = || open_session(Transport::serial(path.clone()), model, Protocol::Sercom, &link);
+            let Some(io) = engine::connect(open, &settings, control, &notifier).await else {
+                return Ok(Finished { report: None, pilot });
+            };
+            (io, manual(d.out_of_view_next_run_s))
+        }
+        Endpoint::Tcp(addr) => {
+            let open = || open_session(Transport::tcp(addr.clone()), model, Protocol::Wifi, &link);
+            let Some(io) = engine::connect(open, &settings, control, &notifier).await else {
+                return Ok(Finished { report: None, pilot });
+            };
+            (io, manual(d.out_of_view_next_run_s))
+        }
+    };
+    if let Some(s) = io.session() {
+        tracing::info!(
+            "robot {:?} answers ({}): {}",
+            s.model(),
+            s.protocol(),
+            s.firmware().unwrap_or("no firmware string")
+        );
+    }
+
+    let mut daemon = Daemon::new(settings, pilot, io, starts, telemetry, notifier, opts.out);
+    if let Some(st) = resumed {
+        let path = d.state.clone().unwrap_or_default();
+        let done = st.runs_completed;
+        daemon.resume(st).map_err(|message| LaunchError::Resume {
+            path: path.clone(),
+            message,
+        })?;
+        tracing::info!("resuming from {}: {done} runs done", path.display());
+    }
+    let report = daemon.run(control).await?;
+    Ok(Finished {
+        report: Some(report),
+        pilot: daemon.into_pilot(),
+    })
+}
+
+fn manual(out_of_view_s: Option<f64>) -> RunStarts {
+    RunStarts::Manual {
+        out_of_view: out_of_view_s.map(Duration::from_secs_f64),
+    }
+}
+
+async fn open_session(
+    transport: Transport,
+    model: RobotModel,
+    protocol: Protocol,
+    link: &LinkConfig,
+) -> Result<SessionIo, LinkFault> {
+    Session::open(transport, model, protocol, link)
+        .await
+        .map(SessionIo::new)
+        .map_err(|e| LinkFault::new(e.to_string()))
+}
