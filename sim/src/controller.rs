@@ -24,6 +24,7 @@ pub struct WanderAvoid {
     ticks_left: u32,
     escape: u32,
     escape_dir: i16,
+    seen: Option<(f64, u32)>,
 }
 
 impl WanderAvoid {
@@ -35,6 +36,7 @@ impl WanderAvoid {
             ticks_left: 0,
             escape: 0,
             escape_dir: 1,
+            seen: None,
         }
     }
 
@@ -47,6 +49,21 @@ impl WanderAvoid {
         rng: &mut R,
     ) -> (i16, i16) {
         let s = f64::from(self.speed);
+        // Remember blue for a second: the camera is not read while an obstacle is near.
+        let blue = match (blue, self.seen) {
+            (Some(x), _) => {
+                self.seen = Some((x, 15));
+                Some(x)
+            }
+            (None, Some((x, n))) if n > 0 => {
+                self.seen = Some((x, n - 1));
+                Some(x)
+            }
+            _ => {
+                self.seen = None;
+                None
+            }
+        };
         let right = prox[0].max(prox[1]).max(prox[2]);
         let left = prox[5].max(prox[6]).max(prox[7]);
         let front = prox[0].max(prox[7]).max(prox[1]).max(prox[6]);
@@ -60,6 +77,15 @@ impl WanderAvoid {
             self.escape = 3;
             self.escape_dir = if right > left { 1 } else { -1 };
             return ((-s * 0.6) as i16, (-s * 0.6) as i16);
+        }
+        if let Some(x) = blue
+            && prox[0].max(prox[7]) < NEAR
+        {
+            // Heading for blue with a clear front: squeeze past side obstacles (doors).
+            let x = x.clamp(-1.0, 1.0);
+            let side = (f64::from(left) - f64::from(right)) / f64::from(COLLISION);
+            let x = (x + side).clamp(-1.0, 1.0);
+            return ((s * (1.0 + 0.6 * x)) as i16, (s * (1.0 - 0.6 * x)) as i16);
         }
         if right.max(left) >= NEAR {
             // Turn away from the nearer side, slowing down the closer it is.

@@ -63,8 +63,31 @@ impl IrTable {
     }
 
     /// Noise-free value and relative noise at distance `d` (m), interpolated.
+    ///
+    /// Both tables' rows lie on a 5 mm grid, so the table is resampled once on that grid and
+    /// looked up by index: the same piecewise-linear function, without a search.
     #[inline]
     pub fn lookup(self, d: f64) -> (f64, f64) {
+        let grid = match self {
+            IrTable::Old => &*GRID_OLD,
+            IrTable::New => &*GRID_NEW,
+        };
+        let x = d * (1.0 / GRID_STEP);
+        if x <= 0.0 {
+            return grid[0];
+        }
+        let i = x as usize;
+        if i + 1 >= grid.len() {
+            return grid[grid.len() - 1];
+        }
+        let f = x - i as f64;
+        let (v0, n0) = grid[i];
+        let (v1, n1) = grid[i + 1];
+        (v0 + f * (v1 - v0), n0 + f * (n1 - n0))
+    }
+
+    /// [`Self::lookup`] by searching the rows (the reference the grid is built from).
+    pub fn lookup_rows(self, d: f64) -> (f64, f64) {
         let rows = self.rows();
         if d <= rows[0].0 {
             return (rows[0].1, rows[0].2);
@@ -91,6 +114,20 @@ impl IrTable {
         })
     }
 }
+
+const GRID_STEP: f64 = 0.005;
+
+fn grid(table: IrTable) -> Vec<(f64, f64)> {
+    let n = (table.range() / GRID_STEP).round() as usize;
+    (0..=n)
+        .map(|i| table.lookup_rows(i as f64 * GRID_STEP))
+        .collect()
+}
+
+static GRID_OLD: std::sync::LazyLock<Vec<(f64, f64)>> =
+    std::sync::LazyLock::new(|| grid(IrTable::Old));
+static GRID_NEW: std::sync::LazyLock<Vec<(f64, f64)>> =
+    std::sync::LazyLock::new(|| grid(IrTable::New));
 
 /// One IR sensor's pose in the robot frame (x forward, y left).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -227,6 +264,17 @@ mod tests {
         assert!((d140 - 0.043).abs() < 0.0005, "{d140}");
         assert_eq!(IrTable::New.lookup(0.005).0, 2133.33);
         assert!((IrTable::New.distance_of(2400.0).unwrap_or(0.0) - 0.0043).abs() < 0.0002);
+    }
+
+    #[test]
+    fn grid_lookup_matches_the_rows() {
+        for t in [IrTable::Old, IrTable::New] {
+            for k in 0..=1000 {
+                let d = f64::from(k) * 0.0001;
+                let (a, b) = (t.lookup(d), t.lookup_rows(d));
+                assert!((a.0 - b.0).abs() < 1e-9 && (a.1 - b.1).abs() < 1e-12, "{d}");
+            }
+        }
     }
 
     #[test]

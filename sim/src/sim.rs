@@ -247,6 +247,7 @@ pub struct Static {
     pub active: bool,
     /// What it is.
     pub kind: StaticKind,
+    colour565: u16,
     bc: V2,
     br: f64,
 }
@@ -263,6 +264,7 @@ impl Static {
             visible: true,
             active: kind != StaticKind::Door,
             kind,
+            colour565: rgb565(colour),
             bc,
             br,
         }
@@ -347,7 +349,7 @@ pub struct Sim {
     ir_cache: Option<(u64, [u16; 8])>,
     ir_dirs: Vec<(V2, V2)>,
     cam_cache: (u16, u32, Vec<V2>),
-    cam_rows: (u16, u16, u32, Vec<f64>),
+    cam_rows: (u16, u16, u32, Vec<(f64, f64)>),
     cand: Vec<(f64, u32)>,
     room: Option<usize>,
     touching: bool,
@@ -779,11 +781,17 @@ impl Sim {
         };
     }
 
+    #[inline]
     fn refresh_nbr(&mut self, i: usize) {
         let c = self.robots[i].p;
-        if (c - self.robots[i].nbr_centre).norm2() <= NBR_MARGIN * NBR_MARGIN {
-            return;
+        if (c - self.robots[i].nbr_centre).norm2() > NBR_MARGIN * NBR_MARGIN {
+            self.rebuild_nbr(i);
         }
+    }
+
+    #[cold]
+    fn rebuild_nbr(&mut self, i: usize) {
+        let c = self.robots[i].p;
         let reach = NBR_REACH + NBR_MARGIN;
         let mut list = std::mem::take(&mut self.robots[i].nbr);
         list.clear();
@@ -897,7 +905,6 @@ impl Sim {
         // Far from every static shape, only other robots can be in the way; the gap bound
         // says when the exact push-out against statics is needed (same result either way).
         let far = rb.gap > rb.arc.chord + 2.0 * CONTACT_EPS;
-        self.refresh_nbr(i);
         if far {
             let chord = self.robots[i].arc.chord;
             let (p, moved) = if self.robots.len() == 1 {
@@ -914,6 +921,7 @@ impl Sim {
                 return;
             }
         }
+        self.refresh_nbr(i);
         let p = self.resolve(i, np, prev, true).unwrap_or(prev);
         self.robots[i].p = p;
         self.recompute_gap(i);
@@ -1185,8 +1193,18 @@ impl Sim {
         if (self.cam_rows.0, self.cam_rows.1, self.cam_rows.2) != rkey {
             // Elevation slope of each row's centre (pinhole, square pixels).
             let tanv = half.tan() * f64::from(height) / f64::from(width);
+            let cam_h = self.cfg.camera_height;
             let slopes = (0..height)
-                .map(|r| (1.0 - (2.0 * f64::from(r) + 1.0) / f64::from(height)) * tanv)
+                .map(|r| {
+                    let slope = (1.0 - (2.0 * f64::from(r) + 1.0) / f64::from(height)) * tanv;
+                    // Forward distance at which this row meets the floor.
+                    let floor_at = if slope < 0.0 {
+                        cam_h / -slope
+                    } else {
+                        f64::INFINITY
+                    };
+                    (slope, floor_at)
+                })
                 .collect();
             self.cam_rows = (width, height, fov.to_bits(), slopes);
         }
@@ -1198,7 +1216,7 @@ impl Sim {
         for (c, d) in dirs.iter().enumerate() {
             let u = d.rot(h);
             let mut best = range;
-            let mut hit: Option<([u8; 3], f64)> = None;
+            let mut hit: Option<(u16, f64)> = None;
             for &(dmin, k) in &cand {
                 if dmin >= best {
                     break;
@@ -1206,7 +1224,7 @@ impl Sim {
                 let s = &self.statics[k as usize];
                 if let Some(t) = s.geom.ray(o, u, best) {
                     best = t;
-                    hit = Some((s.colour, s.height));
+                    hit = Some((s.colour565, s.height));
                 }
             }
             for q in &self.robots[1..] {
@@ -1214,16 +1232,16 @@ impl Sim {
                     && t < best
                 {
                     best = t;
-                    hit = Some((EPUCK_COLOUR, 0.05));
+                    hit = Some((rgb565(EPUCK_COLOUR), 0.05));
                 }
             }
             let fwd = best * d.x;
-            for (row, &slope) in slopes.iter().enumerate() {
-                let px = if slope < 0.0 && cam_h / -slope < fwd {
+            for (row, &(slope, floor_at)) in slopes.iter().enumerate() {
+                let px = if floor_at < fwd {
                     floor
                 } else {
                     match hit {
-                        Some((col, ht)) if cam_h + fwd * slope <= ht => rgb565(col),
+                        Some((col, ht)) if cam_h + fwd * slope <= ht => col,
                         _ if slope < 0.0 => floor,
                         _ => sky,
                     }
