@@ -543,7 +543,11 @@ impl Sim {
         // Random obstacles.
         for ro in self.world.random_obstacles.clone() {
             for _ in 0..ro.count {
-                let size = rng.random_range(ro.size[0]..=ro.size[1]);
+                let size = if ro.size[0] < ro.size[1] {
+                    rng.random_range(ro.size[0]..=ro.size[1])
+                } else {
+                    ro.size[0]
+                };
                 let half = size / 2.0;
                 let bound = match ro.shape {
                     ShapeKind::Box => half * std::f64::consts::SQRT_2,

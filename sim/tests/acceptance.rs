@@ -97,6 +97,25 @@ fn ir_wall_in_front_of_ps0_reads_the_old_table() {
 }
 
 #[test]
+fn ir_multi_ray_aperture_averages() {
+    let sx = {
+        let mut probe = Sim::new(&wall_world(10.0), 0);
+        face_ps0_east(&mut probe)
+    };
+    let cfg = SimConfig {
+        ir_noise: false,
+        ir_rays: 5,
+        ir_aperture_rad: 0.5,
+        ..SimConfig::default()
+    };
+    let mut sim = Sim::with_config(&wall_world(sx + 0.02), 3, cfg);
+    face_ps0_east(&mut sim);
+    let v = f64::from(sim.proximity()[0]);
+    // Oblique rays see the wall slightly farther away: a little below the 676 of 2 cm.
+    assert!(v < 676.0 && v > 600.0, "{v}");
+}
+
+#[test]
 fn ir_new_table_and_far_readings() {
     let cfg = SimConfig {
         ir_table: IrTable::New,
