@@ -74,8 +74,8 @@
 //!   line, so a 15×3 image costs 15 rays; rows differ only in floor / object height / sky.
 //!
 //! Measured (`cargo run --release -p epuck-tools --bin bench -- sim`: one e-puck in `world1`,
-//! IR every 192 ms, the 15×3 camera whenever no obstacle is near, one thread): about
-//! 150,000× real time per core, ≈ 1.2 µs and ≈ 9,300 instructions per 192 ms control cycle.
+//! IR every 192 ms, the 15×3 camera whenever no obstacle is near, one thread): 148,000–170,000×
+//! real time per core, ≈ 1.1–1.2 µs and ≈ 9,300 instructions per 192 ms control cycle.
 
 pub mod body;
 pub mod controller;

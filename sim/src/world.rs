@@ -848,3 +848,30 @@ b = [1, 0]
         assert!(e.contains("<world>:4:"), "{e}");
     }
 }
+
+#[cfg(test)]
+mod proptests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// Arbitrary text never panics the loader.
+        #[test]
+        fn random_text_never_panics(s in "\\PC{0,400}") {
+            let _ = World::from_toml_str(&s);
+        }
+
+        /// Mutated built-in worlds never panic the loader, and what loads can be simulated.
+        #[test]
+        fn mutated_worlds_never_panic(cut in 0usize..4000, junk in "[\\[\\]=a-z0-9.,\" \\n-]{0,12}") {
+            let text = builtin_text("world2").unwrap_or_default();
+            let cut = cut.min(text.len());
+            let cut = (0..=cut).rev().find(|&i| text.is_char_boundary(i)).unwrap_or(0);
+            let mutated = format!("{}{}{}", &text[..cut], junk, &text[cut..]);
+            if let Ok(w) = World::from_toml_str(&mutated) {
+                let mut sim = crate::Sim::new(&w, 1);
+                crate::Body::advance(&mut sim, std::time::Duration::from_secs(2));
+            }
+        }
+    }
+}

@@ -517,6 +517,16 @@ fn runs_are_replaced_deterministically() {
     assert_eq!(o0.len(), 3);
     s.reset_run(1);
     assert_ne!(obstacles(&s), o0);
+    // Random placement never overlaps anything.
+    for name in ["world3", "world4", "pen"] {
+        let w = World::builtin(name).unwrap_or_else(|e| panic!("{e}"));
+        let mut sim = Sim::new(&w, 21);
+        for run in 0..200 {
+            sim.reset_run(run);
+            assert_no_overlap(&sim, name);
+            assert_eq!(sim.wanderer_poses().len(), 1, "{name} run {run}");
+        }
+    }
 }
 
 #[test]

@@ -22,7 +22,13 @@ fn thread_cpu() -> Option<Duration> {
 
 /// Run the benchmark and print `name=value` lines.
 pub fn run() -> anyhow::Result<()> {
-    let world = World::builtin("world1")?;
+    bench_world("world1", "")?;
+    // For scale: the cluttered LTL world with its wandering dummy.
+    bench_world("world2", "_world2")
+}
+
+fn bench_world(name: &str, suffix: &str) -> anyhow::Result<()> {
+    let world = World::builtin(name)?;
     let mut sim = Sim::new(&world, 1);
     let mut rng = ChaCha8Rng::seed_from_u64(2);
     // One "evaluation" = up to 1250 s (the GA's limit, §4.2) or the finish line.
@@ -53,12 +59,15 @@ pub fn run() -> anyhow::Result<()> {
         (Some(a), Some(b)) => (b - a).as_secs_f64(),
         _ => wall,
     };
-    println!("sim_rtf_per_core={:.0}", sim_s / cpu);
-    println!("sim_rtf_per_core_best_of_5={best:.0}");
-    println!("sim_rtf_wall={:.0}", sim_s / wall);
-    println!("sim_us_per_cycle={:.3}", cpu * 1e6 / cycles.max(1) as f64);
-    println!("sim_cycles={cycles}");
-    println!("sim_runs={runs}");
-    println!("sim_runs_finished={finished}");
+    println!("sim_rtf_per_core{suffix}={:.0}", sim_s / cpu);
+    println!("sim_rtf_per_core_best_of_5{suffix}={best:.0}");
+    println!("sim_rtf_wall{suffix}={:.0}", sim_s / wall);
+    println!(
+        "sim_us_per_cycle{suffix}={:.3}",
+        cpu * 1e6 / cycles.max(1) as f64
+    );
+    println!("sim_cycles{suffix}={cycles}");
+    println!("sim_runs{suffix}={runs}");
+    println!("sim_runs_finished{suffix}={finished}");
     Ok(())
 }
