@@ -43,9 +43,10 @@
 //! # Determinism
 //!
 //! All randomness comes from ChaCha8 generators seeded with the `seed`, one stream per purpose
-//! and run: placement (`reset_run`), wanderers, IR noise. IR noise is addressed by the substep
-//! index (the generator is seeked, not advanced), so reading the sensors more or less often
-//! never changes the trajectory: the direct path and the through-link path see the same world.
+//! and run: placement (`reset_run`), wanderers, IR noise. IR noise is addressed by simulated
+//! time (8 words per control tick, read sequentially; the generator is only seeked for a read
+//! between ticks), so reading the sensors more or less often never changes the trajectory:
+//! the direct path and the through-link path see the same world.
 //! Same binary + same seed → bit-identical trajectory.
 //!
 //! # Physics: why kinematic with exact push-out and closed-form rays
@@ -68,10 +69,16 @@
 //!   interpenetration (tolerance 1 nm). Robots do not push each other: each moves against the
 //!   others as obstacles. Doors close only when nothing overlaps them.
 //! * **Rays** (IR, camera) are closed-form against segments, discs and oriented boxes
-//!   (`geom`), cross-checked against parry2d in the tests. IR rays only test a neighbour list
-//!   (shapes within 16 cm, rebuilt after 5 cm of travel); camera rays only the shapes whose
-//!   bounding circle meets the view wedge. In a flat world every image row is the same scan
-//!   line, so a 15×3 image costs 15 rays; rows differ only in floor / object height / sky.
+//!   (`geom`), cross-checked against parry2d in the tests (that is parry2d's only use, so it is
+//!   a dev-dependency). IR rays and push-out only test a neighbour list (shapes within 21 cm,
+//!   rebuilt after 10 cm of travel), and skip it while a lower bound on the gap to every wall
+//!   says nothing is within reach; camera rays only the shapes whose bounding circle meets the
+//!   view wedge, nearest first, each column stopping at the first shape that cannot beat its
+//!   hit. In a flat world every image row is the same scan line, so a 15×3 image costs 15 rays;
+//!   rows differ only in floor / object height / sky. Long walls are cut into 0.5 m pieces so
+//!   the culling stays tight.
+//! * **rapier2d** is not used: nothing here needs a solver (robots block, they do not shove),
+//!   and its fixed per-step cost alone would cap the sim near 10,000×.
 //!
 //! Measured (`cargo run --release -p epuck-tools --bin bench -- sim`: one e-puck in `world1`,
 //! IR every 192 ms, the 15×3 camera whenever no obstacle is near, one thread): 148,000–170,000×

@@ -123,6 +123,16 @@ pub struct SimConfig {
     pub record_trajectory: bool,
 }
 
+impl SimConfig {
+    /// The e-puck2 setup: speed limit 1100 steps/s.
+    pub fn epuck2() -> SimConfig {
+        SimConfig {
+            speed_limit: 1100,
+            ..SimConfig::default()
+        }
+    }
+}
+
 impl Default for SimConfig {
     fn default() -> Self {
         SimConfig {
@@ -1321,5 +1331,33 @@ impl Body for Sim {
 
     fn set_steps(&mut self, left: i32, right: i32) {
         self.robots[0].steps_milli = [i64::from(left) * 1000, i64::from(right) * 1000];
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sim_config_from_toml() {
+        let c: SimConfig = toml::from_str("").unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(c, SimConfig::default());
+        let c: SimConfig =
+            toml::from_str("speed_limit = 1100\nir_table = \"new\"\nspeed_unit = \"webots\"")
+                .unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(c.speed_limit, 1100);
+        assert_eq!(c.ir_table, IrTable::New);
+        assert_eq!(c.speed_unit.rad_per_unit(), RAD_PER_WEBOTS_UNIT);
+        let e = toml::from_str::<SimConfig>("ir_tabel = \"new\"").err();
+        assert!(e.is_some_and(|e| e.to_string().contains("ir_tabel")));
+        assert_eq!(SimConfig::epuck2().speed_limit, 1100);
+    }
+
+    #[test]
+    fn rgb565_packs_like_the_robot() {
+        assert_eq!(rgb565([0, 0, 255]), 0x001F);
+        assert_eq!(rgb565([255, 0, 0]), 0xF800);
+        assert_eq!(rgb565([0, 255, 0]), 0x07E0);
+        assert_eq!(SUBSTEP * SUBSTEPS_PER_TICK as u32, CONTROL_PERIOD);
     }
 }
