@@ -123,6 +123,16 @@ pub struct SimConfig {
     pub record_trajectory: bool,
 }
 
+impl SimConfig {
+    /// The e-puck2 setup: speed limit 1100 steps/s.
+    pub fn epuck2() -> SimConfig {
+        SimConfig {
+            speed_limit: 1100,
+            ..SimConfig::default()
+        }
+    }
+}
+
 impl Default for SimConfig {
     fn default() -> Self {
         SimConfig {
@@ -247,6 +257,7 @@ pub struct Static {
     pub active: bool,
     /// What it is.
     pub kind: StaticKind,
+    colour565: u16,
     bc: V2,
     br: f64,
 }
@@ -263,6 +274,7 @@ impl Static {
             visible: true,
             active: kind != StaticKind::Door,
             kind,
+            colour565: rgb565(colour),
             bc,
             br,
         }
@@ -347,7 +359,7 @@ pub struct Sim {
     ir_cache: Option<(u64, [u16; 8])>,
     ir_dirs: Vec<(V2, V2)>,
     cam_cache: (u16, u32, Vec<V2>),
-    cam_rows: (u16, u16, u32, Vec<f64>),
+    cam_rows: (u16, u16, u32, Vec<(f64, f64)>),
     cand: Vec<(f64, u32)>,
     room: Option<usize>,
     touching: bool,
@@ -541,7 +553,11 @@ impl Sim {
         // Random obstacles.
         for ro in self.world.random_obstacles.clone() {
             for _ in 0..ro.count {
-                let size = rng.random_range(ro.size[0]..=ro.size[1]);
+                let size = if ro.size[0] < ro.size[1] {
+                    rng.random_range(ro.size[0]..=ro.size[1])
+                } else {
+                    ro.size[0]
+                };
                 let half = size / 2.0;
                 let bound = match ro.shape {
                     ShapeKind::Box => half * std::f64::consts::SQRT_2,
@@ -779,11 +795,17 @@ impl Sim {
         };
     }
 
+    #[inline]
     fn refresh_nbr(&mut self, i: usize) {
         let c = self.robots[i].p;
-        if (c - self.robots[i].nbr_centre).norm2() <= NBR_MARGIN * NBR_MARGIN {
-            return;
+        if (c - self.robots[i].nbr_centre).norm2() > NBR_MARGIN * NBR_MARGIN {
+            self.rebuild_nbr(i);
         }
+    }
+
+    #[cold]
+    fn rebuild_nbr(&mut self, i: usize) {
+        let c = self.robots[i].p;
         let reach = NBR_REACH + NBR_MARGIN;
         let mut list = std::mem::take(&mut self.robots[i].nbr);
         list.clear();
@@ -897,7 +919,6 @@ impl Sim {
         // Far from every static shape, only other robots can be in the way; the gap bound
         // says when the exact push-out against statics is needed (same result either way).
         let far = rb.gap > rb.arc.chord + 2.0 * CONTACT_EPS;
-        self.refresh_nbr(i);
         if far {
             let chord = self.robots[i].arc.chord;
             let (p, moved) = if self.robots.len() == 1 {
@@ -914,6 +935,7 @@ impl Sim {
                 return;
             }
         }
+        self.refresh_nbr(i);
         let p = self.resolve(i, np, prev, true).unwrap_or(prev);
         self.robots[i].p = p;
         self.recompute_gap(i);
@@ -1185,8 +1207,18 @@ impl Sim {
         if (self.cam_rows.0, self.cam_rows.1, self.cam_rows.2) != rkey {
             // Elevation slope of each row's centre (pinhole, square pixels).
             let tanv = half.tan() * f64::from(height) / f64::from(width);
+            let cam_h = self.cfg.camera_height;
             let slopes = (0..height)
-                .map(|r| (1.0 - (2.0 * f64::from(r) + 1.0) / f64::from(height)) * tanv)
+                .map(|r| {
+                    let slope = (1.0 - (2.0 * f64::from(r) + 1.0) / f64::from(height)) * tanv;
+                    // Forward distance at which this row meets the floor.
+                    let floor_at = if slope < 0.0 {
+                        cam_h / -slope
+                    } else {
+                        f64::INFINITY
+                    };
+                    (slope, floor_at)
+                })
                 .collect();
             self.cam_rows = (width, height, fov.to_bits(), slopes);
         }
@@ -1198,7 +1230,7 @@ impl Sim {
         for (c, d) in dirs.iter().enumerate() {
             let u = d.rot(h);
             let mut best = range;
-            let mut hit: Option<([u8; 3], f64)> = None;
+            let mut hit: Option<(u16, f64)> = None;
             for &(dmin, k) in &cand {
                 if dmin >= best {
                     break;
@@ -1206,7 +1238,7 @@ impl Sim {
                 let s = &self.statics[k as usize];
                 if let Some(t) = s.geom.ray(o, u, best) {
                     best = t;
-                    hit = Some((s.colour, s.height));
+                    hit = Some((s.colour565, s.height));
                 }
             }
             for q in &self.robots[1..] {
@@ -1214,16 +1246,16 @@ impl Sim {
                     && t < best
                 {
                     best = t;
-                    hit = Some((EPUCK_COLOUR, 0.05));
+                    hit = Some((rgb565(EPUCK_COLOUR), 0.05));
                 }
             }
             let fwd = best * d.x;
-            for (row, &slope) in slopes.iter().enumerate() {
-                let px = if slope < 0.0 && cam_h / -slope < fwd {
+            for (row, &(slope, floor_at)) in slopes.iter().enumerate() {
+                let px = if floor_at < fwd {
                     floor
                 } else {
                     match hit {
-                        Some((col, ht)) if cam_h + fwd * slope <= ht => rgb565(col),
+                        Some((col, ht)) if cam_h + fwd * slope <= ht => col,
                         _ if slope < 0.0 => floor,
                         _ => sky,
                     }
@@ -1299,5 +1331,33 @@ impl Body for Sim {
 
     fn set_steps(&mut self, left: i32, right: i32) {
         self.robots[0].steps_milli = [i64::from(left) * 1000, i64::from(right) * 1000];
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sim_config_from_toml() {
+        let c: SimConfig = toml::from_str("").unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(c, SimConfig::default());
+        let c: SimConfig =
+            toml::from_str("speed_limit = 1100\nir_table = \"new\"\nspeed_unit = \"webots\"")
+                .unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(c.speed_limit, 1100);
+        assert_eq!(c.ir_table, IrTable::New);
+        assert_eq!(c.speed_unit.rad_per_unit(), RAD_PER_WEBOTS_UNIT);
+        let e = toml::from_str::<SimConfig>("ir_tabel = \"new\"").err();
+        assert!(e.is_some_and(|e| e.to_string().contains("ir_tabel")));
+        assert_eq!(SimConfig::epuck2().speed_limit, 1100);
+    }
+
+    #[test]
+    fn rgb565_packs_like_the_robot() {
+        assert_eq!(rgb565([0, 0, 255]), 0x001F);
+        assert_eq!(rgb565([255, 0, 0]), 0xF800);
+        assert_eq!(rgb565([0, 255, 0]), 0x07E0);
+        assert_eq!(SUBSTEP * SUBSTEPS_PER_TICK as u32, CONTROL_PERIOD);
     }
 }
