@@ -592,6 +592,13 @@ impl SercomCodec {
         self.pending.clear();
     }
 
+    /// Expect `n` more reply lines without sending anything (to skip stray lines).
+    pub fn expect_lines(&mut self, n: usize) {
+        if n > 0 {
+            self.pending.push_back(Pending::Lines(n));
+        }
+    }
+
     /// True when no reply is expected (nothing sent, or everything answered).
     pub fn is_idle(&self) -> bool {
         self.pending.is_empty()
