@@ -14,6 +14,7 @@
 pub mod impair;
 pub mod serial;
 mod session;
+pub mod tap;
 
 use std::io;
 use std::path::PathBuf;
@@ -27,6 +28,7 @@ use crate::proto::ProtoError;
 
 pub use impair::{Impaired, Impairment};
 pub use session::{LinkCounters, Session, StepUnwrapper};
+pub use tap::{Tap, TapHandle};
 
 /// Any bidirectional byte stream a session can run over.
 pub trait AsyncStream: AsyncRead + AsyncWrite + Unpin + Send {}

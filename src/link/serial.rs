@@ -114,13 +114,13 @@ pub fn bridge(port: TTYPort, tolerate_hangup: bool) -> io::Result<DuplexStream> 
 }
 
 /// A pseudo-terminal standing in for a robot's serial port: the robot side is an async
-/// stream, the client side is reachable at `path` (a symlink to `/dev/pts/N`, like socat's
-/// `link=`). The slave stays open here, so reads on the master never see a hang-up while
-/// clients come and go — the way a Bluetooth robot outlives its PC connections.
+/// stream (returned by [`Pty::create`]), the client side is reachable at `path` (a symlink to
+/// `/dev/pts/N`, like socat's `link=`). The slave stays open while this guard lives, so reads
+/// on the master never see a hang-up while clients come and go — the way a Bluetooth robot
+/// outlives its PC connections. Dropping the guard (and the stream) closes the pty, and a
+/// client holding it open gets EIO.
 #[derive(Debug)]
 pub struct Pty {
-    /// The robot side.
-    pub stream: DuplexStream,
     /// The symlink clients open.
     pub path: PathBuf,
     /// The real device (`/dev/pts/N`).
@@ -130,8 +130,9 @@ pub struct Pty {
 
 impl Pty {
     /// Create a pty pair, point `path` at its slave (replacing an old symlink there), and
-    /// bridge the master. Must be called inside a tokio runtime.
-    pub fn create(path: &Path) -> io::Result<Pty> {
+    /// bridge the master. Returns the guard and the robot-side stream. Must be called inside
+    /// a tokio runtime.
+    pub fn create(path: &Path) -> io::Result<(Pty, DuplexStream)> {
         let (master, slave) = TTYPort::pair().map_err(io::Error::other)?;
         let device = slave
             .name()
@@ -148,12 +149,14 @@ impl Pty {
         }
         std::os::unix::fs::symlink(&device, path)?;
         let stream = bridge(master, true)?;
-        Ok(Pty {
+        Ok((
+            Pty {
+                path: path.to_path_buf(),
+                device,
+                _slave: slave,
+            },
             stream,
-            path: path.to_path_buf(),
-            device,
-            _slave: slave,
-        })
+        ))
     }
 }
 
@@ -165,14 +168,14 @@ mod tests {
     async fn pty_round_trip_through_the_bridge() {
         let dir = tempfile::tempdir().unwrap();
         let link = dir.path().join("robot");
-        let mut pty = Pty::create(&link).unwrap();
+        let (_pty, mut robot) = Pty::create(&link).unwrap();
         let mut client = open(link.clone(), BAUD).await.unwrap();
         let all: Vec<u8> = (0..=255u8).collect();
         client.write_all(&all).await.unwrap();
         let mut got = vec![0u8; 256];
-        pty.stream.read_exact(&mut got).await.unwrap();
+        robot.read_exact(&mut got).await.unwrap();
         assert_eq!(got, all, "8-bit transparent");
-        pty.stream.write_all(b"v,1\r\n").await.unwrap();
+        robot.write_all(b"v,1\r\n").await.unwrap();
         let mut got = [0u8; 5];
         client.read_exact(&mut got).await.unwrap();
         assert_eq!(&got, b"v,1\r\n");

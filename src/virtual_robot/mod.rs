@@ -13,6 +13,7 @@
 //!   clock this makes a through-link run bit-identical to the direct one.
 
 pub mod firmware;
+pub mod listen;
 mod plain_body;
 
 use std::collections::VecDeque;
@@ -274,9 +275,27 @@ pub fn loopback<B>(
 where
     B: Body + Send + 'static,
 {
+    loopback_with(robot, move |_, s| wrap(s), |_, s| s)
+}
+
+/// [`loopback`] with a wrapper for each side of connection number `n` (0, 1, ...):
+/// `wrap_robot` gets the robot's end, `wrap_pc` the end the session reads and writes (wrap it
+/// with [`crate::link::impair::impair`] to damage what the robot sends, or with a
+/// [`crate::link::Tap`] to record the session's bytes).
+pub fn loopback_with<B>(
+    robot: SharedRobot<B>,
+    mut wrap_robot: impl FnMut(u64, BoxStream) -> BoxStream + Send + 'static,
+    mut wrap_pc: impl FnMut(u64, BoxStream) -> BoxStream + Send + 'static,
+) -> LoopbackConnector
+where
+    B: Body + Send + 'static,
+{
+    let mut n = 0u64;
     LoopbackConnector::new("virtual robot", move || {
         let (near, far) = tokio::io::duplex(64 * 1024);
-        let far = wrap(Box::new(far));
+        let far = wrap_robot(n, Box::new(far));
+        let near = wrap_pc(n, Box::new(near));
+        n += 1;
         let robot = robot.clone();
         tokio::spawn(async move {
             let mut r = robot.lock_owned().await;
@@ -284,7 +303,7 @@ where
                 tracing::debug!("virtual robot connection ended: {e}");
             }
         });
-        Ok(Box::new(near) as BoxStream)
+        Ok(near)
     })
 }
 

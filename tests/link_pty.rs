@@ -1,0 +1,121 @@
+//! The serial link through a real pseudo-terminal to the virtual robot: in-process, and
+//! through the `epuckd virtual-robot` binary. Real time, short drains.
+
+use std::io::{BufRead, BufReader};
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+use epuckd::frame::{RobotModel, SensorRequest, WheelCommand};
+use epuckd::link::serial::Pty;
+use epuckd::link::{LinkConfig, Session, Transport};
+use epuckd::proto::Protocol;
+use epuckd::virtual_robot::{Options, PlainBody, SharedBody, VirtualRobot};
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn session_over_a_real_pty() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("rfcomm0");
+    let (pty, stream) = Pty::create(&path).unwrap();
+    assert!(pty.device.starts_with("/dev/pts/"), "{}", pty.device);
+    let mut b = PlainBody::new().with_pose(0.42, 0.0, 0.0);
+    b.target = (0.46, 0.0);
+    let body = SharedBody::new(b);
+    let mut robot = VirtualRobot::new(
+        body.clone(),
+        RobotModel::Epuck1,
+        Protocol::Sercom,
+        Options::default(),
+    );
+    let served = tokio::spawn(async move { robot.serve(stream).await });
+
+    let cfg = LinkConfig::fast();
+    let mut s = Session::open(
+        Transport::serial(&path),
+        RobotModel::Epuck1,
+        Protocol::Sercom,
+        &cfg,
+    )
+    .await
+    .unwrap();
+    assert!(s.firmware().unwrap().starts_with("v,Version 1.2.2"));
+    for _ in 0..5 {
+        let f = s.sense(SensorRequest::PROXIMITY_CAMERA).await.unwrap();
+        assert!(f.proximity[0] > 0);
+        let img = f.image.unwrap();
+        assert_eq!(img.pixel(7, 1), Some([248, 0, 0]));
+        s.actuate(WheelCommand::speeds(50, 50)).await.unwrap();
+    }
+    // A second session on the same pty after the first is closed: the robot outlives it.
+    s.close().await.unwrap();
+    tokio::time::sleep(Duration::from_millis(50)).await;
+    assert_eq!(body.with(|b| b.wheel_speeds()), [0, 0]);
+    let mut s = Session::open(
+        Transport::serial(&path),
+        RobotModel::Epuck1,
+        Protocol::Sercom,
+        &cfg,
+    )
+    .await
+    .unwrap();
+    s.sense(SensorRequest::PROXIMITY).await.unwrap();
+    s.close().await.unwrap();
+    served.abort();
+    drop(pty);
+}
+
+/// Kills the child on drop.
+struct Child(std::process::Child);
+impl Drop for Child {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+/// Start `epuckd virtual-robot ARGS` and return it with its first stdout line.
+fn start(args: &[&str]) -> (Child, String) {
+    let mut c = Child(
+        Command::new(env!("CARGO_BIN_EXE_epuckd"))
+            .arg("virtual-robot")
+            .args(args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .unwrap(),
+    );
+    let mut line = String::new();
+    BufReader::new(c.0.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    (c, line)
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_cli_serves_a_simulated_epuck1_on_a_pty() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("epuck");
+    let p = path.to_str().unwrap();
+    let (_child, line) = start(&[
+        "--robot",
+        "epuck1",
+        "--listen",
+        &format!("pty:{p}"),
+        "--world",
+        "pen",
+        "--seed",
+        "3",
+    ]);
+    assert!(line.contains("/dev/pts/"), "{line}");
+    let mut s = Session::open(
+        Transport::serial(&path),
+        RobotModel::Epuck1,
+        Protocol::Sercom,
+        &LinkConfig::fast(),
+    )
+    .await
+    .unwrap();
+    let f = s.sense(SensorRequest::PROXIMITY_CAMERA).await.unwrap();
+    assert_eq!(f.image.map(|i| i.rgb.len()), Some(45));
+    s.actuate(WheelCommand::speeds(300, 300)).await.unwrap();
+    s.close().await.unwrap();
+}

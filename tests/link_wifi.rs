@@ -1,0 +1,61 @@
+//! The e-puck2 WiFi protocol over real TCP loopback sockets (real time).
+
+use std::time::Duration;
+
+use epuckd::frame::{RobotModel, SensorRequest, WheelCommand};
+use epuckd::link::impair::Impairment;
+use epuckd::link::{LinkConfig, Session, Transport};
+use epuckd::proto::Protocol;
+use epuckd::virtual_robot::{Options, PlainBody, SharedBody, VirtualRobot, listen};
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn wifi_session_over_tcp_with_reconnect() {
+    let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let addr = listener.local_addr().unwrap().to_string();
+    let mut b = PlainBody::new().with_pose(0.42, 0.0, 0.0);
+    b.target = (0.46, 0.0);
+    let body = SharedBody::new(b);
+    let mut robot = VirtualRobot::new(
+        body.clone(),
+        RobotModel::Epuck2,
+        Protocol::Wifi,
+        Options::default(),
+    );
+    // The server drops every connection after 1.5 s.
+    let imp = Impairment {
+        disconnect_every: Some(Duration::from_millis(1500)),
+        ..Impairment::default()
+    };
+    let server =
+        tokio::spawn(async move { listen::serve_tcp(&mut robot, listener, &imp, |_| {}).await });
+
+    let mut s = Session::open(
+        Transport::tcp(addr),
+        RobotModel::Epuck2,
+        Protocol::Wifi,
+        &LinkConfig::fast(),
+    )
+    .await
+    .unwrap();
+    assert!(s.firmware().unwrap().contains("WiFi"));
+    let mut good = 0;
+    for k in 0..30 {
+        match s.sense(SensorRequest::PROXIMITY_CAMERA).await {
+            Ok(f) => {
+                good += 1;
+                assert!(f.proximity[0] > 0);
+                assert_eq!(f.image.as_ref().map(|i| (i.width, i.height)), Some((15, 3)));
+                assert!(f.epuck2.is_some());
+            }
+            Err(e) => assert!(e.is_transient(), "{e}"),
+        }
+        s.actuate(WheelCommand::speeds(1500, 1500 - k)).await.ok();
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+    assert!(good >= 25, "{good}/30 {:?}", s.counters());
+    assert!(s.counters().reconnects >= 1, "{:?}", s.counters());
+    s.close().await.unwrap();
+    tokio::time::sleep(Duration::from_millis(100)).await;
+    assert_eq!(body.with(|b| b.wheel_speeds()), [0, 0], "stopped on close");
+    server.abort();
+}
