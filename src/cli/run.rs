@@ -8,7 +8,6 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use std::io::Write;
-use std::time::Duration;
 
 use anyhow::{Context, anyhow};
 use clap::ValueEnum;
@@ -16,9 +15,9 @@ use tokio::sync::mpsc;
 
 use epuckd::config::Config;
 use epuckd::daemon::config::{self as dconf, Pace, SystemKind, TransportKind};
-use epuckd::daemon::pilot::AnyPilot;
-use epuckd::daemon::telemetry::Telemetry;
-use epuckd::daemon::{LoopSettings, RunLimits, signals, state};
+use epuckd::daemon::launch::{self, LaunchOptions};
+use epuckd::daemon::notify::Notifier;
+use epuckd::daemon::signals;
 use epuckd::frame::RobotModel;
 
 /// Robot generation on the command line.
@@ -254,7 +253,7 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
         rt.start_paused(true);
     }
     let rt = rt.build().context("starting the tokio runtime")?;
-    rt.block_on(epuckd_run(resolved, pace))
+    rt.block_on(epuckd_run(resolved))
 }
 
 fn init_logging() {
@@ -263,6 +262,7 @@ fn init_logging() {
     let builder = tracing_subscriber::fmt()
         .with_env_filter(filter)
         .with_writer(std::io::stderr)
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
         .with_target(false);
     // Under systemd the journal adds its own timestamps.
     let _ = if std::env::var_os("JOURNAL_STREAM").is_some() {
@@ -272,64 +272,27 @@ fn init_logging() {
     };
 }
 
-async fn epuckd_run(resolved: Resolved, pace: Pace) -> anyhow::Result<ExitCode> {
+async fn epuckd_run(resolved: Resolved) -> anyhow::Result<ExitCode> {
     let Resolved { file, config } = resolved;
-    let d = &config.daemon;
-    let endpoint = d.endpoint().map_err(|e| anyhow!(e))?;
-    let model = d.robot_model(&endpoint);
-    // Everything that can be wrong with the input is checked before the robot is touched.
-    // (Library errors already carry their cause in one line: print them as they are.)
-    let mut pilot =
-        AnyPilot::build(&config, d.system, &d.seeds, d.seed).map_err(|e| anyhow!("{e}"))?;
-    let state = match &d.state {
-        Some(p) => state::load(p, d.system).map_err(|e| anyhow!("{e}"))?,
-        None => None,
-    };
     if let Some(f) = &file {
-        tracing::info!("config {}", f.display());
+        tracing::debug!("config {}", f.display());
     }
-    let telemetry = match &d.telemetry {
-        Some(p) => Telemetry::open(p).with_context(|| format!("telemetry {}", p.display()))?,
-        None => Telemetry::off(),
-    };
-    let speed = match pace {
-        Pace::Speed(x) => x,
-        Pace::Fast => 1.0,
-    };
-    let settings = LoopSettings {
-        tick: d.period().div_f64(speed),
-        missed_tick: d.missed_tick,
-        limits: RunLimits {
-            max_time: Duration::from_secs_f64(d.max_run_time_s),
-            max_collisions: d.max_collisions,
-            collision_threshold: config.perception.collision_threshold,
-            rho: d.rho,
-        },
-        runs: d.runs,
-        backoff_min: Duration::from_millis(d.reconnect_backoff_min_ms),
-        backoff_max: Duration::from_millis(d.reconnect_backoff_max_ms),
-        system: d.system,
-        state_path: d.state.clone(),
-        record_timing: false,
-    };
-    let out: Box<dyn Write + Send> = if telemetry.path().as_os_str() == "-" {
+    let (tx, mut rx) = mpsc::unbounded_channel();
+    signals::forward_signals(tx).context("installing signal handlers")?;
+    // Summaries go to stdout, unless the telemetry does.
+    let out: Box<dyn Write + Send> = if config.daemon.telemetry.as_deref() == Some(Path::new("-")) {
         Box::new(std::io::stderr())
     } else {
         Box::new(std::io::stdout())
     };
-    let (tx, rx) = mpsc::unbounded_channel();
-    signals::forward_signals(tx).context("installing signal handlers")?;
-    let resumed = state.map(|s| {
-        let runs = s.runs_completed;
-        (s, runs)
-    });
-    tracing::info!(
-        "epuckd {}: system {}, robot {:?}, {:?}",
-        env!("CARGO_PKG_VERSION"),
-        d.system.name(),
-        model,
-        endpoint
-    );
-    let _ = (&mut pilot, settings, out, rx, resumed, telemetry);
-    anyhow::bail!("the link is being wired (in progress)")
+    let opts = LaunchOptions {
+        notifier: Notifier::from_env(),
+        out,
+        ..LaunchOptions::default()
+    };
+    // Library errors carry their cause in one line already: print them as they are.
+    launch::run(&config, &mut rx, opts)
+        .await
+        .map_err(|e| anyhow!("{e}"))?;
+    Ok(ExitCode::SUCCESS)
 }

@@ -37,6 +37,8 @@ pub trait Arena {
     fn run_time(&self) -> Duration;
     /// Re-place robot, target and obstacles for the next run (the supervisor, §6.4).
     fn next_run(&mut self);
+    /// A run starts now: its clock starts from zero.
+    fn begin_run(&mut self) {}
     /// Physical contacts in the current run (ground truth), when the arena knows them.
     fn contacts(&self) -> Option<u32> {
         None
@@ -241,7 +243,6 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
     }
 
     fn say(&mut self, line: &str) {
-        tracing::info!("{line}");
         // The summary stream is for people; a closed stdout must not stop the robot.
         let _ = writeln!(self.out, "{line}");
         let _ = self.out.flush();
@@ -444,6 +445,9 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
 
     fn start_run(&mut self) -> (RunTracker, Instant) {
         self.pilot.begin_run();
+        if let RunStarts::Automatic(arena) = &mut self.starts {
+            arena.begin_run();
+        }
         tracing::info!("run {} starts", self.next_run);
         (
             RunTracker::new(self.settings.limits, self.next_run),

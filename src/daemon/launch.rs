@@ -16,9 +16,9 @@ use crate::proto::Protocol;
 use crate::virtual_robot::{self, Options, VirtualRobot};
 
 use super::config::{Endpoint, InvalidDaemonConfig, Pace};
-use super::io::Pilot;
 use super::engine::{self, Control, Daemon, DaemonError, LoopSettings, Report, RunStarts};
 use super::io::LinkFault;
+use super::io::Pilot;
 use super::notify::Notifier;
 use super::pilot::{AnyPilot, PilotError};
 use super::runs::RunLimits;
@@ -223,16 +223,29 @@ pub async fn run(
             )
         }
         Endpoint::Serial(path) => {
-            let open = || open_session(Transport::serial(path.clone()), model, Protocol::Sercom, &link);
+            let open = || {
+                open_session(
+                    Transport::serial(path.clone()),
+                    model,
+                    Protocol::Sercom,
+                    &link,
+                )
+            };
             let Some(io) = engine::connect(open, &settings, control, &notifier).await else {
-                return Ok(Finished { report: None, pilot });
+                return Ok(Finished {
+                    report: None,
+                    pilot,
+                });
             };
             (io, manual(d.out_of_view_next_run_s))
         }
         Endpoint::Tcp(addr) => {
             let open = || open_session(Transport::tcp(addr.clone()), model, Protocol::Wifi, &link);
             let Some(io) = engine::connect(open, &settings, control, &notifier).await else {
-                return Ok(Finished { report: None, pilot });
+                return Ok(Finished {
+                    report: None,
+                    pilot,
+                });
             };
             (io, manual(d.out_of_view_next_run_s))
         }

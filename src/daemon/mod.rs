@@ -12,9 +12,11 @@
 pub mod config;
 pub mod engine;
 pub mod io;
+pub mod launch;
 pub mod notify;
 pub mod pilot;
 pub mod runs;
+pub mod session_io;
 pub mod shared_body;
 pub mod signals;
 pub mod sim_arena;

@@ -13,13 +13,18 @@ use super::shared_body::SharedBody;
 pub struct SimArena {
     body: SharedBody<Sim>,
     run: u32,
+    t0: Duration,
 }
 
 impl SimArena {
     /// Put the simulator at layout `run` (0-based: the daemon's run `run + 1`).
     pub fn new(body: SharedBody<Sim>, run: u32) -> Self {
         body.lock().reset_run(run);
-        SimArena { body, run }
+        SimArena {
+            body,
+            run,
+            t0: Duration::ZERO,
+        }
     }
 
     /// The shared simulator.
@@ -30,7 +35,12 @@ impl SimArena {
 
 impl Arena for SimArena {
     fn run_time(&self) -> Duration {
-        self.body.sim_time()
+        self.body.sim_time().saturating_sub(self.t0)
+    }
+
+    fn begin_run(&mut self) {
+        // Connecting (drain, probe) takes simulated time too; the run starts now.
+        self.t0 = self.body.sim_time();
     }
 
     fn next_run(&mut self) {

@@ -11,8 +11,11 @@ use rand_chacha::ChaCha8Rng;
 
 /// A plausible seeds file (five sets, Table 1 antigens, §6.4 STL limits): for each antigen a
 /// behaviour of a sensible type — wander when nothing is seen, track the target when it is,
-/// turn away from obstacles, reverse out of collisions — with attributes drawn within the
+/// turn away from obstacles, spin away from collisions — with attributes drawn within the
 /// limits, so the sets differ. Stands in for the GA's output in tests.
+///
+/// (No reverse turns: the STL reverse speeds 300–400 lie outside Table 2's 500–800, which
+/// the core's state restore checks against.)
 pub fn plausible_seeds(rng_seed: u64) -> SeedsFile {
     use AntibodyType::*;
     let limits = AntibodyLimits::stl();
@@ -25,9 +28,9 @@ pub fn plausible_seeds(rng_seed: u64) -> SeedsFile {
         (ForwardTurn, Some(Direction::L)),
         (WanderSingle, Some(Direction::L)),
         (ForwardTurn, Some(Direction::R)),
-        (ReverseTurn, Some(Direction::R)),
+        (StaticTurn, Some(Direction::L)),
         (WanderBoth, None),
-        (ReverseTurn, Some(Direction::L)),
+        (StaticTurn, Some(Direction::R)),
     ];
     let sets = (0..5u32)
         .map(|i| SeedSet {
