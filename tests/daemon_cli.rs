@@ -123,3 +123,39 @@ fn bad_speed_on_the_command_line_names_the_flag() {
     let out = epuckd(dir.path(), &["--port", "/dev/null", "--fast"]);
     assert_one_line_error(&out, &["--fast", "sim"]);
 }
+
+#[test]
+fn shipped_config_documents_the_daemon_defaults() {
+    let text = include_str!("../config/epuckd.toml");
+    let cfg: epuckd::config::Config = toml::from_str(text).expect("config/epuckd.toml parses");
+    assert_eq!(cfg.daemon, epuckd::daemon::DaemonConfig::default());
+}
+
+#[test]
+fn command_line_overrides_the_file() {
+    // The file says sim with 3 runs of the HDC; the command line asks for 1 run: the run
+    // count comes from the command line, the rest from the file.
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("epuckd.toml");
+    std::fs::write(
+        &cfg,
+        "[daemon]\ntransport = \"sim\"\nsystem = \"hdc\"\nruns = 3\nfast = true\n",
+    )
+    .unwrap();
+    let out = epuckd(
+        dir.path(),
+        &["--config", cfg.to_str().unwrap(), "--runs", "1"],
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(
+        stdout.lines().filter(|l| l.starts_with("run ")).count(),
+        1,
+        "{stdout}"
+    );
+    assert!(stdout.contains("total: runs=1"), "{stdout}");
+}
