@@ -1,1 +1,245 @@
-//! (in progress)
+//! Long-term learning (paper §4): the genetic algorithm that evolves antibody sets in the
+//! simulator and hands the fittest to the idiotypic AIS as seeds.
+//!
+//! * [`fitness`] — task time with the door penalties, eqs 1 and 2, solution quality;
+//! * [`selection`] — roulette wheel, two distinct parents per child (§4.3);
+//! * [`stopping`] — Table 3 and the §6.4 criterion;
+//! * [`diversity`] — `Z_U`, `Z_S` (eq 13, Table 5);
+//! * [`engine`] — the generation loop over one or five autonomous populations, with
+//!   evaluations in parallel (rayon) and every random stream derived from
+//!   (run seed, generation, population, individual), so results do not depend on the thread
+//!   count, and a resumable [`checkpoint`] after every generation.
+//!
+//! Where the paper is silent the defaults of algorithm-notes.md §5 are used, each a field of
+//! [`GaKnobs`].
+
+pub mod checkpoint;
+pub mod diversity;
+pub mod engine;
+pub mod fitness;
+pub mod selection;
+pub mod stopping;
+
+use serde::{Deserialize, Serialize};
+
+pub use checkpoint::Checkpoint;
+pub use engine::{Evaluated, Ga, GaParams, GaResult, GenerationRecord, Problem, StepOutcome};
+pub use fitness::{FailureTime, RunOutcome};
+pub use stopping::{Assessed, StopReason, StoppingRule, Tolerance};
+
+/// Errors of the GA.
+#[derive(Debug, thiserror::Error)]
+pub enum GaError {
+    /// An absolute fitness that eq 1 cannot use.
+    #[error("absolute fitness of individual {index} is {value}; it must be finite and > 0")]
+    BadFitness {
+        /// Index of the individual in its population.
+        index: usize,
+        /// The offending value.
+        value: f64,
+    },
+    /// Eq 1 over nothing.
+    #[error("population is empty")]
+    EmptyPopulation,
+    /// Roulette selection of two distinct parents needs two candidates.
+    #[error(
+        "need at least 2 individuals with positive relative fitness to pick two distinct parents, have {0}"
+    )]
+    PopulationTooSmall(usize),
+    /// A parameter out of range.
+    #[error("invalid GA parameter {field} = {value}: {why}")]
+    BadParam {
+        /// Parameter name.
+        field: &'static str,
+        /// Its value, printed.
+        value: String,
+        /// What is allowed.
+        why: &'static str,
+    },
+    /// A checkpoint could not be read, written or used.
+    #[error("checkpoint {path}: {why}")]
+    Checkpoint {
+        /// The file.
+        path: String,
+        /// What went wrong.
+        why: String,
+    },
+    /// An evaluation run failed.
+    #[error(
+        "evaluation of generation {generation}, population {population}, individual {individual}: {why}"
+    )]
+    Evaluation {
+        /// Generation number.
+        generation: u32,
+        /// Population index.
+        population: usize,
+        /// Individual index.
+        individual: usize,
+        /// What went wrong.
+        why: String,
+    },
+}
+
+/// The GA's knobs: the paper's constants (§4.2–4.4, §6.1) and the [PROPOSED] defaults of
+/// algorithm-notes.md §5 for what it leaves open.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GaKnobs {
+    /// Mutation rate ε (§6.1: 5 %): the probability of complete antibody replacement per
+    /// child and antigen, and of mutating each attribute.
+    pub mutation_rate: f64,
+    /// Smallest relative change of a mutated attribute (§4.3: 20 %).
+    pub mutation_min: f64,
+    /// Largest relative change of a mutated attribute (§4.3: 50 %).
+    pub mutation_max: f64,
+    /// ρ of eq 2 in the LTL (§4.2: 1).
+    pub rho: f64,
+    /// Time each robot is given to reach the finish line, s (§4.2: 1250).
+    pub time_limit_s: f64,
+    /// Penalties in s for failing robots that passed 0, 1, 2 (or more) doors (§4.2).
+    pub door_penalties_s: [f64; 3],
+    /// Failure time: limit + penalty (algorithm-notes §5.6) or the penalty alone.
+    pub failure_time: FailureTime,
+    /// Replace a behaviour when its cumulative RL score E falls below this (§4.2: −14).
+    pub e_replace_below: f64,
+    /// Replace the current antigen's behaviour when the antigen has not changed for this
+    /// long, in simulated s (§4.2: 60).
+    pub stale_antigen_s: f64,
+    /// Upper cap on E (algorithm-notes §5.4 item 4: 100); `None` for no cap.
+    pub e_cap: Option<f64>,
+    /// How the `|Δf|` tolerances of Table 3 are read (algorithm-notes §5.6: relative).
+    pub tolerance: Tolerance,
+    /// Copy the fittest robot of each population unchanged into the next generation
+    /// (algorithm-notes §5.6: off — the paper mentions no elitism).
+    pub elitism: bool,
+    /// How many of a single population's fittest are assessed for convergence and saved
+    /// (§4.2: 5).
+    pub assessed: usize,
+}
+
+impl Default for GaKnobs {
+    fn default() -> Self {
+        GaKnobs {
+            mutation_rate: 0.05,
+            mutation_min: 0.20,
+            mutation_max: 0.50,
+            rho: 1.0,
+            time_limit_s: 1250.0,
+            door_penalties_s: [1000.0, 750.0, 500.0],
+            failure_time: FailureTime::LimitPlusPenalty,
+            e_replace_below: -14.0,
+            stale_antigen_s: 60.0,
+            e_cap: Some(100.0),
+            tolerance: Tolerance::Relative,
+            elitism: false,
+            assessed: 5,
+        }
+    }
+}
+
+impl GaKnobs {
+    /// Check the ranges; the error names the field and value.
+    pub fn validate(&self) -> Result<(), GaError> {
+        let bad = |field, value: f64, why| {
+            Err(GaError::BadParam {
+                field,
+                value: value.to_string(),
+                why,
+            })
+        };
+        if !(0.0..=1.0).contains(&self.mutation_rate) {
+            return bad("mutation_rate", self.mutation_rate, "must be in [0, 1]");
+        }
+        if !(self.mutation_min >= 0.0 && self.mutation_min <= self.mutation_max) {
+            return bad(
+                "mutation_min",
+                self.mutation_min,
+                "must be in [0, mutation_max]",
+            );
+        }
+        if !(self.mutation_max.is_finite() && self.mutation_max <= 1.0) {
+            return bad("mutation_max", self.mutation_max, "must be ≤ 1");
+        }
+        if !(self.rho.is_finite() && self.rho >= 0.0) {
+            return bad("rho", self.rho, "must be finite and ≥ 0");
+        }
+        if !(self.time_limit_s.is_finite() && self.time_limit_s > 0.0) {
+            return bad("time_limit_s", self.time_limit_s, "must be > 0");
+        }
+        for p in self.door_penalties_s {
+            if !(p.is_finite() && p >= 0.0) {
+                return bad("door_penalties_s", p, "must be finite and ≥ 0");
+            }
+        }
+        if !(self.stale_antigen_s.is_finite() && self.stale_antigen_s > 0.0) {
+            return bad("stale_antigen_s", self.stale_antigen_s, "must be > 0");
+        }
+        if !self.e_replace_below.is_finite() {
+            return bad("e_replace_below", self.e_replace_below, "must be finite");
+        }
+        if let Some(cap) = self.e_cap
+            && !(cap.is_finite() && cap > self.e_replace_below)
+        {
+            return bad("e_cap", cap, "must be finite and above e_replace_below");
+        }
+        if self.assessed == 0 {
+            return bad("assessed", 0.0, "must be ≥ 1");
+        }
+        Ok(())
+    }
+}
+
+/// Derive an independent 64-bit seed from the run seed and a path of indices
+/// (e.g. `[stream, generation, population, individual]`), by SplitMix64 mixing. Every random
+/// stream of the GA comes from here, never from thread order.
+pub fn derive_seed(run_seed: u64, path: &[u64]) -> u64 {
+    fn mix(mut z: u64) -> u64 {
+        z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    let mut h = mix(run_seed);
+    for &x in path {
+        h = mix(h ^ mix(x));
+    }
+    h
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn derived_seeds_differ() {
+        let a = derive_seed(42, &[1, 0, 0, 0]);
+        assert_eq!(a, derive_seed(42, &[1, 0, 0, 0]));
+        let others = [
+            derive_seed(43, &[1, 0, 0, 0]),
+            derive_seed(42, &[2, 0, 0, 0]),
+            derive_seed(42, &[1, 1, 0, 0]),
+            derive_seed(42, &[1, 0, 1, 0]),
+            derive_seed(42, &[1, 0, 0, 1]),
+            derive_seed(42, &[1, 0, 0]),
+        ];
+        for o in others {
+            assert_ne!(a, o);
+        }
+    }
+
+    #[test]
+    fn knobs_defaults_and_validation() {
+        let k = GaKnobs::default();
+        k.validate().unwrap();
+        let k2: GaKnobs = serde_json::from_str("{}").unwrap();
+        assert_eq!(k, k2);
+        let e = serde_json::from_str::<GaKnobs>(r#"{"mutation_rat": 0.1}"#).unwrap_err();
+        assert!(e.to_string().contains("mutation_rat"), "{e}");
+        let bad = GaKnobs {
+            mutation_rate: 1.5,
+            ..GaKnobs::default()
+        };
+        let e = bad.validate().unwrap_err().to_string();
+        assert!(e.contains("mutation_rate = 1.5"), "{e}");
+    }
+}

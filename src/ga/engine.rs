@@ -1,0 +1,616 @@
+//! The generation loop (§4.2–4.3) over one population or several autonomous populations
+//! that never interbreed.
+//!
+//! Per generation: every individual is evaluated (in parallel with rayon; each evaluation's
+//! RNG is seeded from (run seed, generation, population, individual)); the robots assessed
+//! for convergence — the `knobs.assessed` (5) fittest of a single population, or the single
+//! fittest of each population — are summarised and the stopping criteria tested; if the GA
+//! goes on, each population breeds its next generation by roulette selection (eq 1) of two
+//! distinct parents per child. The loop is driven one generation at a time by
+//! [`Ga::step`], so the caller can save a [`Checkpoint`] and show progress in between.
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use serde::de::DeserializeOwned;
+use serde::{Deserialize, Serialize};
+
+use super::checkpoint::{CHECKPOINT_FORMAT, Checkpoint};
+use super::diversity::{SIGMA_S, SIGMA_U, diversity};
+use super::fitness::{RunOutcome, relative_fitness, solution_quality};
+use super::selection::roulette_pair;
+use super::stopping::{self, Assessed, StopReason, StoppingRule};
+use super::{GaError, GaKnobs, derive_seed};
+
+/// Random-stream tags for [`derive_seed`].
+const STREAM_INIT: u64 = 1;
+const STREAM_EVAL: u64 = 2;
+const STREAM_BREED: u64 = 3;
+
+/// What the GA evolves and how one individual is evaluated. The GA itself only needs
+/// fitness; the genome, its evaluation and its breeding are the problem's.
+pub trait Problem: Sync {
+    /// One robot's genome (in the paper, the behaviour array row `B_i·`).
+    type Genome: Clone + Send + Sync + Serialize + DeserializeOwned;
+
+    /// A description of the problem (world, antigens, limits, ...) stored in checkpoints
+    /// and compared on resume.
+    fn describe(&self) -> serde_json::Value;
+
+    /// An individual of generation 0 (in the paper: every behaviour null).
+    fn initial(&self, rng: &mut ChaCha8Rng) -> Self::Genome;
+
+    /// Run one evaluation. Returns the genome as it stands at the end of the run (the LTL's
+    /// RL may replace behaviours during the run) and the supervisor's outcome.
+    fn evaluate(
+        &self,
+        genome: &Self::Genome,
+        rng: ChaCha8Rng,
+    ) -> Result<(Self::Genome, RunOutcome), String>;
+
+    /// Breed one child from two distinct parents (§4.3: replacement, crossover, mutation).
+    fn breed(
+        &self,
+        first: &Self::Genome,
+        second: &Self::Genome,
+        rng: &mut ChaCha8Rng,
+    ) -> Self::Genome;
+
+    /// The type `U` and speed `S` of the genome's antibody per antigen (`None` for a null
+    /// entry), for the diversity scores of eq 13.
+    fn type_and_speed(&self, genome: &Self::Genome) -> Vec<(Option<u8>, Option<u16>)>;
+}
+
+/// The GA parameters of one run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GaParams {
+    /// Number of autonomous populations (1, or 5 as in the paper's preferred scheme).
+    pub populations: usize,
+    /// Robots per population (`x` in §4.2; at least 2 to pick two distinct parents).
+    pub size: usize,
+    /// The run seed; every random stream is derived from it.
+    pub seed: u64,
+    /// Which stopping criteria apply.
+    pub rule: StoppingRule,
+    /// The GA knobs.
+    #[serde(default)]
+    pub knobs: GaKnobs,
+    /// An extra cap on the number of generations evaluated (not in the paper; for smoke
+    /// tests). `None` for none.
+    #[serde(default)]
+    pub max_generations: Option<u32>,
+}
+
+impl GaParams {
+    /// Check the parameters; the error names the field and value.
+    pub fn validate(&self) -> Result<(), GaError> {
+        if self.populations == 0 {
+            return Err(GaError::BadParam {
+                field: "populations",
+                value: "0".into(),
+                why: "must be ≥ 1",
+            });
+        }
+        if self.size < 2 {
+            return Err(GaError::BadParam {
+                field: "size",
+                value: self.size.to_string(),
+                why: "must be ≥ 2 (two distinct parents per child)",
+            });
+        }
+        if self.max_generations == Some(0) {
+            return Err(GaError::BadParam {
+                field: "max_generations",
+                value: "0".into(),
+                why: "must be ≥ 1",
+            });
+        }
+        self.knobs.validate()
+    }
+}
+
+/// One evaluated individual.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Evaluated<G> {
+    /// The genome at the end of its evaluation run.
+    pub genome: G,
+    /// The supervisor's report.
+    pub outcome: RunOutcome,
+    /// `^L T` with the failure penalty applied.
+    pub task_time: f64,
+    /// Absolute fitness `^L f` (eq 2).
+    pub fitness: f64,
+}
+
+/// What one generation looked like.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GenerationRecord {
+    /// Generation number (0-based).
+    pub generation: u32,
+    /// Mean T, C, f of the robots assessed for convergence.
+    pub assessed: Assessed,
+    /// T, C, f of the single fittest robot of the generation.
+    pub best: Assessed,
+    /// Mean absolute fitness over every robot of every population.
+    pub mean_f: f64,
+    /// Solution quality `^L q = (T + 8C)/2` of the assessed robots' means (§6.1).
+    pub quality: f64,
+    /// Type diversity `Z_U` of the assessed robots (eq 13).
+    pub z_u: f64,
+    /// Speed diversity `Z_S` of the assessed robots (eq 13).
+    pub z_s: f64,
+    /// Robots that reached the finish line.
+    pub finished: usize,
+    /// The criterion that stopped the GA after this generation, if any.
+    pub stop: Option<StopReason>,
+}
+
+/// The end of a GA run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GaResult<G> {
+    /// The run's parameters.
+    pub params: GaParams,
+    /// Number of generations evaluated.
+    pub generations: u32,
+    /// The stopping criterion met, or `None` when `max_generations` ended the run.
+    pub reason: Option<StopReason>,
+    /// One record per generation.
+    pub history: Vec<GenerationRecord>,
+    /// The robots passed to the AIS: the assessed robots of the final generation — the
+    /// fittest first for a single population, or the fittest of each population in
+    /// population order.
+    pub chosen: Vec<Evaluated<G>>,
+}
+
+/// The result of [`Ga::step`].
+#[derive(Debug, Clone)]
+pub enum StepOutcome<G> {
+    /// The GA goes on: the record of the generation just evaluated and the next state.
+    Continue(GenerationRecord, Checkpoint<G>),
+    /// The GA has stopped.
+    Finished(GaResult<G>),
+}
+
+/// A GA over a [`Problem`].
+#[derive(Debug)]
+pub struct Ga<'a, P> {
+    problem: &'a P,
+    params: GaParams,
+}
+
+fn rng_for(seed: u64, path: &[u64]) -> ChaCha8Rng {
+    ChaCha8Rng::seed_from_u64(derive_seed(seed, path))
+}
+
+/// Indices of `pop` sorted fittest (lowest f) first; ties keep index order.
+fn ranking<G>(pop: &[Evaluated<G>]) -> Vec<usize> {
+    let mut idx: Vec<usize> = (0..pop.len()).collect();
+    idx.sort_by(|&a, &b| pop[a].fitness.total_cmp(&pop[b].fitness));
+    idx
+}
+
+impl<'a, P: Problem> Ga<'a, P> {
+    /// A GA over `problem` with `params` (validated).
+    pub fn new(problem: &'a P, params: GaParams) -> Result<Self, GaError> {
+        params.validate()?;
+        Ok(Ga { problem, params })
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &GaParams {
+        &self.params
+    }
+
+    /// The state before generation 0: `populations × size` fresh individuals.
+    pub fn start(&self) -> Checkpoint<P::Genome> {
+        let p = &self.params;
+        let populations = (0..p.populations)
+            .map(|pop| {
+                (0..p.size)
+                    .map(|i| {
+                        let mut rng = rng_for(p.seed, &[STREAM_INIT, pop as u64, i as u64]);
+                        self.problem.initial(&mut rng)
+                    })
+                    .collect()
+            })
+            .collect();
+        Checkpoint {
+            format: CHECKPOINT_FORMAT.to_string(),
+            params: p.clone(),
+            problem: self.problem.describe(),
+            generation: 0,
+            populations,
+            history: Vec::new(),
+        }
+    }
+
+    /// Check that a loaded checkpoint belongs to this GA and problem.
+    pub fn check_resumable(&self, state: &Checkpoint<P::Genome>) -> Result<(), GaError> {
+        let mismatch = |what: &str, have: String, want: String| GaError::Checkpoint {
+            path: "(resume)".into(),
+            why: format!("{what} in the checkpoint is {have} but this run has {want}"),
+        };
+        let (a, b) = (&state.params, &self.params);
+        if a.populations != b.populations
+            || a.size != b.size
+            || a.seed != b.seed
+            || a.rule != b.rule
+            || a.knobs != b.knobs
+        {
+            return Err(mismatch(
+                "params",
+                serde_json::to_string(a).unwrap_or_default(),
+                serde_json::to_string(b).unwrap_or_default(),
+            ));
+        }
+        let want = self.problem.describe();
+        if state.problem != want {
+            return Err(mismatch(
+                "problem",
+                state.problem.to_string(),
+                want.to_string(),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Evaluate every individual of the state's generation, in parallel; the order of the
+    /// results (and every random number) is independent of the thread count.
+    fn evaluate_all(
+        &self,
+        state: &Checkpoint<P::Genome>,
+    ) -> Result<Vec<Vec<Evaluated<P::Genome>>>, GaError> {
+        let p = &self.params;
+        let g = state.generation;
+        let jobs: Vec<(usize, usize)> = (0..p.populations)
+            .flat_map(|pop| (0..p.size).map(move |i| (pop, i)))
+            .collect();
+        let results: Vec<Result<Evaluated<P::Genome>, GaError>> = jobs
+            .par_iter()
+            .map(|&(pop, i)| {
+                let rng = rng_for(p.seed, &[STREAM_EVAL, u64::from(g), pop as u64, i as u64]);
+                let (genome, outcome) = self
+                    .problem
+                    .evaluate(&state.populations[pop][i], rng)
+                    .map_err(|why| GaError::Evaluation {
+                        generation: g,
+                        population: pop,
+                        individual: i,
+                        why,
+                    })?;
+                Ok(Evaluated {
+                    genome,
+                    task_time: outcome.task_time(&p.knobs),
+                    fitness: outcome.absolute_fitness(&p.knobs),
+                    outcome,
+                })
+            })
+            .collect();
+        let mut out: Vec<Vec<Evaluated<P::Genome>>> = Vec::with_capacity(p.populations);
+        let mut it = results.into_iter();
+        for _ in 0..p.populations {
+            let pop: Result<Vec<_>, GaError> = it.by_ref().take(p.size).collect();
+            out.push(pop?);
+        }
+        Ok(out)
+    }
+
+    /// Evaluate the state's generation, test the stopping criteria and either breed the
+    /// next generation or finish.
+    pub fn step(&self, state: &Checkpoint<P::Genome>) -> Result<StepOutcome<P::Genome>, GaError> {
+        let p = &self.params;
+        let k = &p.knobs;
+        let g = state.generation;
+        let evaluated = self.evaluate_all(state)?;
+        let ranks: Vec<Vec<usize>> = evaluated.iter().map(|pop| ranking(pop)).collect();
+
+        // The robots assessed for convergence (§4.2).
+        let chosen: Vec<&Evaluated<P::Genome>> = if p.populations == 1 {
+            ranks[0]
+                .iter()
+                .take(k.assessed.min(p.size))
+                .map(|&i| &evaluated[0][i])
+                .collect()
+        } else {
+            ranks
+                .iter()
+                .zip(&evaluated)
+                .map(|(r, pop)| &pop[r[0]])
+                .collect()
+        };
+        let assessed = stopping::assess(
+            &chosen
+                .iter()
+                .map(|e| (e.task_time, f64::from(e.outcome.collisions)))
+                .collect::<Vec<_>>(),
+            k.rho,
+        );
+        let all = evaluated.iter().flatten();
+        let best = all
+            .clone()
+            .min_by(|a, b| a.fitness.total_cmp(&b.fitness))
+            .map(|e| Assessed {
+                t: e.task_time,
+                c: f64::from(e.outcome.collisions),
+                f: e.fitness,
+            })
+            .unwrap_or(assessed);
+        let n_all = (p.populations * p.size) as f64;
+        let mean_f = all.clone().map(|e| e.fitness).sum::<f64>() / n_all;
+        let finished = all.filter(|e| e.outcome.finished).count();
+        let traits: Vec<Vec<(Option<u8>, Option<u16>)>> = chosen
+            .iter()
+            .map(|e| self.problem.type_and_speed(&e.genome))
+            .collect();
+        let types: Vec<Vec<Option<u8>>> = traits
+            .iter()
+            .map(|t| t.iter().map(|x| x.0).collect())
+            .collect();
+        let speeds: Vec<Vec<Option<u16>>> = traits
+            .iter()
+            .map(|t| t.iter().map(|x| x.1).collect())
+            .collect();
+
+        let mut history = state.history.clone();
+        let mut summaries: Vec<Assessed> = history.iter().map(|r| r.assessed).collect();
+        summaries.push(assessed);
+        let stop = stopping::check(p.rule, &summaries, k.tolerance);
+        let record = GenerationRecord {
+            generation: g,
+            assessed,
+            best,
+            mean_f,
+            quality: solution_quality(assessed.t, assessed.c),
+            z_u: diversity(&types, SIGMA_U),
+            z_s: diversity(&speeds, SIGMA_S),
+            finished,
+            stop,
+        };
+        history.push(record.clone());
+
+        let capped = p.max_generations.is_some_and(|m| g + 1 >= m);
+        if stop.is_some() || capped {
+            return Ok(StepOutcome::Finished(GaResult {
+                params: p.clone(),
+                generations: g + 1,
+                reason: stop,
+                history,
+                chosen: chosen.into_iter().cloned().collect(),
+            }));
+        }
+
+        // Breed the next generation, population by population (they never interbreed).
+        let mut next = Vec::with_capacity(p.populations);
+        for (pop, (evals, rank)) in evaluated.iter().zip(&ranks).enumerate() {
+            let f: Vec<f64> = evals.iter().map(|e| e.fitness).collect();
+            let mu = relative_fitness(&f)?;
+            let mut rng = rng_for(p.seed, &[STREAM_BREED, u64::from(g), pop as u64]);
+            let mut children = Vec::with_capacity(p.size);
+            if k.elitism {
+                children.push(evals[rank[0]].genome.clone());
+            }
+            while children.len() < p.size {
+                let (a, b) = roulette_pair(&mu, &mut rng)?;
+                children.push(
+                    self.problem
+                        .breed(&evals[a].genome, &evals[b].genome, &mut rng),
+                );
+            }
+            next.push(children);
+        }
+        Ok(StepOutcome::Continue(
+            record,
+            Checkpoint {
+                format: CHECKPOINT_FORMAT.to_string(),
+                params: p.clone(),
+                problem: state.problem.clone(),
+                generation: g + 1,
+                populations: next,
+                history,
+            },
+        ))
+    }
+
+    /// Run from `state` to the end, calling `observe` after every generation that does not
+    /// end the run (e.g. to save the checkpoint).
+    pub fn run(
+        &self,
+        mut state: Checkpoint<P::Genome>,
+        mut observe: impl FnMut(&GenerationRecord, &Checkpoint<P::Genome>) -> Result<(), GaError>,
+    ) -> Result<GaResult<P::Genome>, GaError> {
+        loop {
+            match self.step(&state)? {
+                StepOutcome::Continue(rec, next) => {
+                    observe(&rec, &next)?;
+                    state = next;
+                }
+                StepOutcome::Finished(result) => return Ok(result),
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use rand::RngExt;
+
+    use super::*;
+
+    /// A cheap stand-in problem: eight "speeds" that should approach 700; the task time is
+    /// the distance from that plus noise from the evaluation RNG.
+    #[derive(Debug)]
+    struct Toy;
+
+    impl Problem for Toy {
+        type Genome = Vec<u16>;
+        fn describe(&self) -> serde_json::Value {
+            serde_json::json!({"toy": 1})
+        }
+        fn initial(&self, rng: &mut ChaCha8Rng) -> Vec<u16> {
+            (0..8).map(|_| rng.random_range(50..=800)).collect()
+        }
+        fn evaluate(
+            &self,
+            genome: &Vec<u16>,
+            mut rng: ChaCha8Rng,
+        ) -> Result<(Vec<u16>, RunOutcome), String> {
+            let d: f64 = genome.iter().map(|&s| (f64::from(s) - 700.0).abs()).sum();
+            let t = 150.0 + d / 4.0 + rng.random_range(0.0..20.0);
+            Ok((
+                genome.clone(),
+                RunOutcome {
+                    finished: t < 1250.0,
+                    time_s: t.min(1250.0),
+                    doors_passed: 2,
+                    collisions: rng.random_range(0..40),
+                },
+            ))
+        }
+        fn breed(&self, a: &Vec<u16>, b: &Vec<u16>, rng: &mut ChaCha8Rng) -> Vec<u16> {
+            a.iter()
+                .zip(b)
+                .map(|(&x, &y)| {
+                    let v = if rng.random_bool(0.5) { x } else { y };
+                    if rng.random_bool(0.1) {
+                        rng.random_range(50..=800)
+                    } else {
+                        v
+                    }
+                })
+                .collect()
+        }
+        fn type_and_speed(&self, g: &Vec<u16>) -> Vec<(Option<u8>, Option<u16>)> {
+            g.iter().map(|&s| (Some((s % 6) as u8), Some(s))).collect()
+        }
+    }
+
+    fn params(populations: usize, size: usize) -> GaParams {
+        GaParams {
+            populations,
+            size,
+            seed: 42,
+            rule: StoppingRule::World1,
+            knobs: GaKnobs::default(),
+            max_generations: Some(12),
+        }
+    }
+
+    fn run_with_threads(threads: usize, params: GaParams) -> GaResult<Vec<u16>> {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let ga = Ga::new(&Toy, params).unwrap();
+            ga.run(ga.start(), |_, _| Ok(())).unwrap()
+        })
+    }
+
+    #[test]
+    fn same_result_for_any_thread_count() {
+        for (pops, size) in [(1, 12), (5, 4)] {
+            let a = run_with_threads(1, params(pops, size));
+            let b = run_with_threads(2, params(pops, size));
+            assert_eq!(a, b);
+            let c = run_with_threads(3, params(pops, size));
+            assert_eq!(a, c);
+        }
+    }
+
+    #[test]
+    fn resume_from_serialised_checkpoint_equals_uninterrupted() {
+        let p = params(5, 4);
+        let ga = Ga::new(&Toy, p.clone()).unwrap();
+        let full = ga.run(ga.start(), |_, _| Ok(())).unwrap();
+        assert!(full.generations >= 3, "{}", full.generations);
+        // Stop after two generations, go through JSON, continue.
+        let mut state = ga.start();
+        for _ in 0..2 {
+            match ga.step(&state).unwrap() {
+                StepOutcome::Continue(_, next) => state = next,
+                StepOutcome::Finished(_) => panic!("finished too early"),
+            }
+        }
+        let text = serde_json::to_string(&state).unwrap();
+        let back: Checkpoint<Vec<u16>> = serde_json::from_str(&text).unwrap();
+        assert_eq!(back, state);
+        let ga2 = Ga::new(&Toy, p).unwrap();
+        ga2.check_resumable(&back).unwrap();
+        let resumed = ga2.run(back, |_, _| Ok(())).unwrap();
+        assert_eq!(resumed, full);
+    }
+
+    #[test]
+    fn chosen_robots_and_records() {
+        let r = run_with_threads(1, params(1, 12));
+        assert_eq!(r.chosen.len(), 5);
+        for w in r.chosen.windows(2) {
+            assert!(w[0].fitness <= w[1].fitness);
+        }
+        assert_eq!(r.history.len() as u32, r.generations);
+        let last = r.history.last().unwrap();
+        assert!(last.best.f <= r.chosen[0].fitness + 1e-9);
+        assert!(last.mean_f >= last.best.f);
+        let r = run_with_threads(1, params(5, 4));
+        assert_eq!(r.chosen.len(), 5, "the fittest of each population");
+        // Fitness improves on the toy problem.
+        assert!(r.history.last().unwrap().assessed.f < r.history[0].assessed.f);
+    }
+
+    #[test]
+    fn elitism_keeps_the_best() {
+        let mut p = params(1, 8);
+        p.knobs.elitism = true;
+        let ga = Ga::new(&Toy, p).unwrap();
+        let s0 = ga.start();
+        let StepOutcome::Continue(_, s1) = ga.step(&s0).unwrap() else {
+            panic!("finished")
+        };
+        let evaluated = ga.evaluate_all(&s0).unwrap();
+        let best = &evaluated[0][ranking(&evaluated[0])[0]].genome;
+        assert_eq!(&s1.populations[0][0], best);
+    }
+
+    #[test]
+    fn bad_params_and_mismatched_resume() {
+        let mut p = params(1, 1);
+        assert!(
+            Ga::new(&Toy, p.clone())
+                .unwrap_err()
+                .to_string()
+                .contains("size = 1")
+        );
+        p.size = 4;
+        let ga = Ga::new(&Toy, p.clone()).unwrap();
+        let mut st = ga.start();
+        st.params.seed = 7;
+        let e = ga.check_resumable(&st).unwrap_err().to_string();
+        assert!(e.contains("params"), "{e}");
+    }
+
+    #[test]
+    fn checkpoint_file_round_trip_and_errors() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("cp.json");
+        let ga = Ga::new(&Toy, params(2, 3)).unwrap();
+        let st = ga.start();
+        st.save(&path).unwrap();
+        let back = Checkpoint::<Vec<u16>>::load(&path).unwrap();
+        assert_eq!(back, st);
+        // Wrong shape and format are named.
+        let mut bad = st.clone();
+        bad.populations[1].pop();
+        bad.save(&path).unwrap();
+        let e = Checkpoint::<Vec<u16>>::load(&path).unwrap_err().to_string();
+        assert!(e.contains("populations[1]"), "{e}");
+        let mut bad = st.clone();
+        bad.format = "x".into();
+        bad.save(&path).unwrap();
+        let e = Checkpoint::<Vec<u16>>::load(&path).unwrap_err().to_string();
+        assert!(e.contains("field format"), "{e}");
+        std::fs::write(&path, "{\"format\": 3").unwrap();
+        let e = Checkpoint::<Vec<u16>>::load(&path).unwrap_err().to_string();
+        assert!(e.contains("cp.json"), "{e}");
+    }
+}
