@@ -5,6 +5,7 @@
 //! * [`selection`] — roulette wheel, two distinct parents per child (§4.3);
 //! * [`stopping`] — Table 3 and the §6.4 criterion;
 //! * [`diversity`] — `Z_U`, `Z_S` (eq 13, Table 5);
+//! * [`operators`] — complete replacement, crossover by type and mutation (§4.3);
 //! * [`engine`] — the generation loop over one or five autonomous populations, with
 //!   evaluations in parallel (rayon) and every random stream derived from
 //!   (run seed, generation, population, individual), so results do not depend on the thread
@@ -17,6 +18,7 @@ pub mod checkpoint;
 pub mod diversity;
 pub mod engine;
 pub mod fitness;
+pub mod operators;
 pub mod selection;
 pub mod stopping;
 
