@@ -6,6 +6,7 @@
 //! * [`stopping`] — Table 3 and the §6.4 criterion;
 //! * [`diversity`] — `Z_U`, `Z_S` (eq 13, Table 5);
 //! * [`operators`] — complete replacement, crossover by type and mutation (§4.3);
+//! * [`plot`] — the convergence PNG;
 //! * [`engine`] — the generation loop over one or five autonomous populations, with
 //!   evaluations in parallel (rayon) and every random stream derived from
 //!   (run seed, generation, population, individual), so results do not depend on the thread
@@ -19,6 +20,7 @@ pub mod diversity;
 pub mod engine;
 pub mod fitness;
 pub mod operators;
+pub mod plot;
 pub mod selection;
 pub mod stopping;
 
