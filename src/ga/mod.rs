@@ -6,6 +6,7 @@
 //! * [`stopping`] — Table 3 and the §6.4 criterion;
 //! * [`diversity`] — `Z_U`, `Z_S` (eq 13, Table 5);
 //! * [`operators`] — complete replacement, crossover by type and mutation (§4.3);
+//! * [`ltl`] — the LTL evaluation controller with the behaviour array row `B_i·` (§4.2);
 //! * [`plot`] — the convergence PNG;
 //! * [`engine`] — the generation loop over one or five autonomous populations, with
 //!   evaluations in parallel (rayon) and every random stream derived from
@@ -19,6 +20,7 @@ pub mod checkpoint;
 pub mod diversity;
 pub mod engine;
 pub mod fitness;
+pub mod ltl;
 pub mod operators;
 pub mod plot;
 pub mod selection;
