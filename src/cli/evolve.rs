@@ -1,12 +1,357 @@
-//! (in progress)
+//! `epuckd evolve`: long-term learning — run the GA of §4 in the simulator and write a seeds
+//! file for the AIS.
+//!
+//! ```text
+//! epuckd evolve --world world1 --populations 5 --size 10 --seed 42 --out seeds.json
+//! epuckd evolve --world world2 --population 50 --out seeds-w2.json
+//! epuckd evolve --world world1 --limits stl --out config/seeds.json     # §6.4 STL seeding
+//! epuckd evolve ... --resume            # continue from the checkpoint after a kill
+//! ```
+//!
+//! A checkpoint is written after every generation (`--checkpoint`, default
+//! `<out>.checkpoint.json`); `--resume` continues from it and ends with the same seeds as an
+//! uninterrupted run. The result does not depend on `--threads`.
 
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::time::Instant;
 
-/// Arguments.
+use anyhow::{Context, bail};
+use clap::ValueEnum;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use serde::{Deserialize, Serialize};
+
+use epuckd::antibody::LimitsKind;
+use epuckd::antigen::AntigenScheme;
+use epuckd::ga::checkpoint::Checkpoint;
+use epuckd::ga::evaluation::{EvalConfig, LtlProblem};
+use epuckd::ga::ltl::Robot;
+use epuckd::ga::plot::write_convergence_png;
+use epuckd::ga::{Ga, GaKnobs, GaParams, GaResult, GenerationRecord, StepOutcome, StoppingRule};
+use epuckd::seeds::{FORMAT, SeedAntibody, SeedSet, SeedsFile};
+
+/// The §6.4 limit sets, as a command-line value.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Limits {
+    /// Table 2.
+    Table2,
+    /// §6.4: static turn S ≤ 100, reverse turn S 300–400, every other S ≤ 400.
+    Stl,
+}
+
+/// Stopping criteria, as a command-line value.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Rule {
+    /// Table 3, World 1.
+    World1,
+    /// Table 3, World 2.
+    World2,
+    /// §6.4 simplified criterion.
+    Stl,
+}
+
+/// Arguments of `epuckd evolve`.
 #[derive(Debug, clap::Args)]
-pub struct Args {}
+pub struct Args {
+    /// World: a built-in name (world1, world2) or a world TOML file.
+    #[arg(long, default_value = "world1")]
+    pub world: String,
+    /// Number of autonomous populations that never interbreed.
+    #[arg(long, default_value_t = 5, conflicts_with = "population")]
+    pub populations: usize,
+    /// Robots per population.
+    #[arg(long, default_value_t = 10, conflicts_with = "population")]
+    pub size: usize,
+    /// One single population of this many robots (instead of --populations × --size).
+    #[arg(long)]
+    pub population: Option<usize>,
+    /// Run seed: every random number of the GA and the simulator derives from it.
+    #[arg(long, default_value_t = 42)]
+    pub seed: u64,
+    /// Output seeds file (written atomically).
+    #[arg(long, default_value = "seeds.json")]
+    pub out: PathBuf,
+    /// Number of antigens: 8 (Table 1) or 9 (Table 11).
+    #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u8).range(8..=9))]
+    pub antigens: u8,
+    /// Attribute limits: Table 2, or the §6.4 reduced limits for STL seeding.
+    #[arg(long, value_enum, default_value = "table2")]
+    pub limits: Limits,
+    /// Stopping criteria (default: stl with --limits stl, else Table 3 of the world:
+    /// world2 for world2, world1 otherwise).
+    #[arg(long, value_enum)]
+    pub rule: Option<Rule>,
+    /// TOML file with `[ga]` (GA knobs) and `[eval]` (perception, RL, sim, camera) sections.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Checkpoint file (default: `<out>.checkpoint.json`).
+    #[arg(long)]
+    pub checkpoint: Option<PathBuf>,
+    /// Continue from the checkpoint instead of starting afresh.
+    #[arg(long)]
+    pub resume: bool,
+    /// Convergence plot PNG (best / mean fitness, Z_U / Z_S per generation).
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+    /// Worker threads for the evaluations (default: all cores). Results do not depend on it.
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Stop after this many generations whatever the criteria say (smoke tests).
+    #[arg(long)]
+    pub max_generations: Option<u32>,
+    /// Run every evaluation through the wire protocol and the virtual robot over a loopback
+    /// link in virtual time, instead of calling the simulator directly.
+    #[arg(long)]
+    pub through_link: bool,
+    /// No progress bar.
+    #[arg(long, short)]
+    pub quiet: bool,
+    /// Testing aid: exit (code 3) right after the checkpoint of this many generations, as if
+    /// the process had been killed.
+    #[arg(long, hide = true)]
+    pub halt_after: Option<u32>,
+}
+
+/// The optional `--config` file.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EvolveConfig {
+    /// GA knobs.
+    pub ga: GaKnobs,
+    /// Evaluation knobs.
+    pub eval: EvalConfig,
+}
+
+fn load_config(path: Option<&Path>) -> anyhow::Result<EvolveConfig> {
+    let Some(path) = path else {
+        return Ok(EvolveConfig::default());
+    };
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("cannot read config {}", path.display()))?;
+    let cfg: EvolveConfig = toml::from_str(&text)
+        .map_err(|e| anyhow::anyhow!("config {}: {}", path.display(), e.message()))?;
+    Ok(cfg)
+}
+
+fn default_checkpoint(out: &Path) -> PathBuf {
+    let mut s = out.as_os_str().to_owned();
+    s.push(".checkpoint.json");
+    PathBuf::from(s)
+}
+
+/// Build the seeds file from a finished run (core's schema, `epuckd-seeds/1`).
+pub fn seeds_file(
+    result: &GaResult<Robot>,
+    problem: &LtlProblem,
+    scheme: AntigenScheme,
+) -> SeedsFile {
+    let sets = result
+        .chosen
+        .iter()
+        .map(|e| SeedSet {
+            t: e.task_time,
+            c: e.outcome.collisions,
+            antibodies: (0..scheme.count())
+                .map(|j| {
+                    e.genome
+                        .behaviours
+                        .get(j)
+                        .copied()
+                        .flatten()
+                        .map(|b| SeedAntibody {
+                            antigen: j as u8,
+                            antibody: b.antibody,
+                            e: b.e,
+                        })
+                })
+                .collect(),
+        })
+        .collect();
+    let last = result.history.last();
+    SeedsFile {
+        format: FORMAT.to_string(),
+        antigens: scheme,
+        world: problem.world_name().to_string(),
+        limits: problem.limits_kind(),
+        rng_seed: result.params.seed,
+        generations: result.generations,
+        knobs: serde_json::json!({
+            "populations": result.params.populations,
+            "size": result.params.size,
+            "rule": result.params.rule,
+            "stop_reason": result.reason,
+            "max_generations": result.params.max_generations,
+            "ga": result.params.knobs,
+            "eval": problem.config(),
+            "assessed": last.map(|r| serde_json::json!({
+                "T": r.assessed.t, "C": r.assessed.c, "f": r.assessed.f,
+                "Lq": r.quality, "Z_U": r.z_u, "Z_S": r.z_s,
+            })),
+        }),
+        sets,
+    }
+}
+
+fn progress(quiet: bool, generations: u64) -> ProgressBar {
+    let bar = ProgressBar::with_draw_target(
+        Some(generations),
+        if quiet {
+            ProgressDrawTarget::hidden()
+        } else {
+            ProgressDrawTarget::stderr()
+        },
+    );
+    let style = ProgressStyle::with_template("{elapsed_precise} gen {pos}/{len} {wide_msg}")
+        .unwrap_or_else(|_| ProgressStyle::default_bar());
+    bar.set_style(style);
+    bar
+}
+
+fn describe(rec: &GenerationRecord) -> String {
+    format!(
+        "best T={:.0} C={:.0} f={:.0} | assessed f={:.0} Lq={:.0} | Z_U={:.2} Z_S={:.2} | finished {}",
+        rec.best.t,
+        rec.best.c,
+        rec.best.f,
+        rec.assessed.f,
+        rec.quality,
+        rec.z_u,
+        rec.z_s,
+        rec.finished
+    )
+}
 
 /// Entry point.
-pub fn main(_args: Args) -> anyhow::Result<ExitCode> {
-    anyhow::bail!("not implemented yet")
+pub fn main(args: Args) -> anyhow::Result<ExitCode> {
+    let started = Instant::now();
+    let cfg_file = load_config(args.config.as_deref())?;
+    let (populations, size) = match args.population {
+        Some(n) => (1, n),
+        None => (args.populations, args.size),
+    };
+    let scheme = AntigenScheme::from_count(usize::from(args.antigens))
+        .with_context(|| format!("--antigens {} must be 8 or 9", args.antigens))?;
+    let limits = match args.limits {
+        Limits::Table2 => LimitsKind::Table2,
+        Limits::Stl => LimitsKind::Stl,
+    };
+    let rule = match args.rule {
+        Some(Rule::World1) => StoppingRule::World1,
+        Some(Rule::World2) => StoppingRule::World2,
+        Some(Rule::Stl) => StoppingRule::Stl,
+        None if limits == LimitsKind::Stl => StoppingRule::Stl,
+        None if args.world == "world2" => StoppingRule::World2,
+        None => StoppingRule::World1,
+    };
+    if args.through_link {
+        bail!("--through-link is not available yet (needs the link session and virtual robot)");
+    }
+    let world = epuck_sim::World::load(&args.world)
+        .map_err(|e| anyhow::anyhow!("--world {}: {e}", args.world))?;
+    let mut eval = cfg_file.eval.clone();
+    eval.ltl.perception.antigens = scheme;
+    let knobs = cfg_file.ga.clone();
+    let params = GaParams {
+        populations,
+        size,
+        seed: args.seed,
+        rule,
+        knobs: knobs.clone(),
+        max_generations: args.max_generations,
+    };
+    let problem = LtlProblem::new(&args.world, world, eval, limits, knobs);
+    let ga = Ga::new(&problem, params).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let cp_path = args
+        .checkpoint
+        .clone()
+        .unwrap_or_else(|| default_checkpoint(&args.out));
+
+    let mut state: Checkpoint<Robot> = if args.resume {
+        let cp = Checkpoint::<Robot>::load(&cp_path).map_err(|e| anyhow::anyhow!("{e}"))?;
+        ga.check_resumable(&cp)
+            .map_err(|e| anyhow::anyhow!("--resume {}: {e}", cp_path.display()))?;
+        cp
+    } else {
+        ga.start()
+    };
+
+    let pool = {
+        let mut b = rayon::ThreadPoolBuilder::new();
+        if let Some(n) = args.threads {
+            if n == 0 {
+                bail!("--threads 0: need at least one thread");
+            }
+            b = b.num_threads(n);
+        }
+        b.build().context("cannot start the worker threads")?
+    };
+    let cap = u64::from(args.max_generations.unwrap_or(32).min(32));
+    let bar = progress(args.quiet, cap);
+    bar.set_position(u64::from(state.generation));
+    bar.set_message(format!(
+        "{} {}×{} seed {}{}",
+        args.world,
+        populations,
+        size,
+        args.seed,
+        if args.resume { " (resumed)" } else { "" }
+    ));
+
+    let result = loop {
+        let step = pool
+            .install(|| ga.step(&state))
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
+        match step {
+            StepOutcome::Continue(rec, next) => {
+                next.save(&cp_path).map_err(|e| anyhow::anyhow!("{e}"))?;
+                bar.set_position(u64::from(next.generation));
+                bar.set_message(describe(&rec));
+                state = next;
+                if args.halt_after.is_some_and(|h| state.generation >= h) {
+                    bar.abandon();
+                    return Ok(ExitCode::from(3));
+                }
+            }
+            StepOutcome::Finished(result) => break result,
+        }
+    };
+    bar.finish_and_clear();
+
+    let seeds = seeds_file(&result, &problem, scheme);
+    seeds.save(&args.out).map_err(|e| anyhow::anyhow!("{e}"))?;
+    if let Some(plot) = &args.plot {
+        let title = format!(
+            "{} {}X{} SEED {} LIMITS {}",
+            args.world,
+            populations,
+            size,
+            args.seed,
+            match limits {
+                LimitsKind::Table2 => "TABLE2",
+                LimitsKind::Stl => "STL",
+            }
+        );
+        write_convergence_png(plot, &result.history, &title.to_uppercase())
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
+    }
+    let last = result.history.last();
+    let wall = started.elapsed().as_secs_f64();
+    println!("world={}", args.world);
+    println!("populations={populations} size={size} seed={}", args.seed);
+    println!("generations={}", result.generations);
+    println!(
+        "stop_reason={}",
+        result
+            .reason
+            .map_or("max_generations".to_string(), |r| format!("{r:?}"))
+    );
+    if let Some(r) = last {
+        println!(
+            "T={:.1} C={:.1} f={:.1} Lq={:.1} Z_U={:.3} Z_S={:.3}",
+            r.assessed.t, r.assessed.c, r.assessed.f, r.quality, r.z_u, r.z_s
+        );
+    }
+    println!("wall_s={wall:.2}");
+    println!("seeds={}", args.out.display());
+    Ok(ExitCode::SUCCESS)
 }

@@ -6,6 +6,8 @@
 //! * [`stopping`] — Table 3 and the §6.4 criterion;
 //! * [`diversity`] — `Z_U`, `Z_S` (eq 13, Table 5);
 //! * [`operators`] — complete replacement, crossover by type and mutation (§4.3);
+//! * [`evaluation`] — evaluation runs in world1 / world2 through the sim's supervisor, and
+//!   [`evaluation::LtlProblem`], the LTL as a GA problem;
 //! * [`ltl`] — the LTL evaluation controller with the behaviour array row `B_i·` (§4.2);
 //! * [`plot`] — the convergence PNG;
 //! * [`engine`] — the generation loop over one or five autonomous populations, with
@@ -19,6 +21,7 @@
 pub mod checkpoint;
 pub mod diversity;
 pub mod engine;
+pub mod evaluation;
 pub mod fitness;
 pub mod ltl;
 pub mod operators;

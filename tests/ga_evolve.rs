@@ -1,0 +1,163 @@
+//! End-to-end tests of `epuckd evolve` on small GAs: determinism across thread counts,
+//! resume after a kill, and a seeds file the AIS can load.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use epuckd::ais::System;
+use epuckd::config::Config;
+use epuckd::controller::AisController;
+use epuckd::seeds::SeedsFile;
+
+/// A short time limit keeps each evaluation small (about 1000 cycles).
+const SMALL: &str = "[ga]\ntime_limit_s = 200.0\n";
+
+fn evolve(dir: &Path, out: &str, extra: &[&str]) -> (i32, String) {
+    let cfg = dir.join("small.toml");
+    std::fs::write(&cfg, SMALL).unwrap();
+    let world: &[&str] = if extra.contains(&"--world") {
+        &[]
+    } else {
+        &["--world", "world1"]
+    };
+    let o = Command::new(env!("CARGO_BIN_EXE_epuckd"))
+        .current_dir(dir)
+        .args(["evolve", "--seed", "7", "--quiet", "--out", out])
+        .args(world)
+        .args(["--config", cfg.to_str().unwrap()])
+        .args(extra)
+        .output()
+        .unwrap();
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    (o.status.code().unwrap_or(-1), text)
+}
+
+fn read(dir: &Path, name: &str) -> String {
+    std::fs::read_to_string(dir.join(name)).unwrap()
+}
+
+const GA: [&str; 6] = [
+    "--populations",
+    "2",
+    "--size",
+    "3",
+    "--max-generations",
+    "3",
+];
+
+#[test]
+fn same_seeds_for_one_and_two_threads() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (c1, t1) = evolve(d, "a.json", &[&GA[..], &["--threads", "1"]].concat());
+    assert_eq!(c1, 0, "{t1}");
+    let (c2, t2) = evolve(d, "b.json", &[&GA[..], &["--threads", "2"]].concat());
+    assert_eq!(c2, 0, "{t2}");
+    assert_eq!(read(d, "a.json"), read(d, "b.json"));
+    assert!(t1.contains("generations=3"), "{t1}");
+}
+
+#[test]
+fn resume_after_a_kill_equals_an_uninterrupted_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (c, t) = evolve(d, "full.json", &GA);
+    assert_eq!(c, 0, "{t}");
+    // "Killed" right after the checkpoint of generation 1, then resumed.
+    let (c, t) = evolve(d, "part.json", &[&GA[..], &["--halt-after", "1"]].concat());
+    assert_eq!(c, 3, "{t}");
+    assert!(!d.join("part.json").exists());
+    assert!(d.join("part.json.checkpoint.json").exists());
+    let (c, t) = evolve(d, "part.json", &[&GA[..], &["--resume"]].concat());
+    assert_eq!(c, 0, "{t}");
+    assert_eq!(read(d, "full.json"), read(d, "part.json"));
+    // Resuming with other parameters is refused with a message naming the mismatch.
+    let (c, t) = evolve(
+        d,
+        "part.json",
+        &["--populations", "3", "--size", "3", "--resume"],
+    );
+    assert_ne!(c, 0);
+    assert!(t.contains("params"), "{t}");
+}
+
+#[test]
+fn seeds_from_evolve_load_in_the_ais() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let plot: PathBuf = d.join("conv.png");
+    let (c, t) = evolve(
+        d,
+        "seeds.json",
+        &[
+            "--population",
+            "6",
+            "--max-generations",
+            "2",
+            "--limits",
+            "stl",
+            "--plot",
+            plot.to_str().unwrap(),
+        ],
+    );
+    assert_eq!(c, 0, "{t}");
+    let seeds = SeedsFile::load(&d.join("seeds.json")).unwrap();
+    assert_eq!(seeds.sets.len(), 5, "the five fittest of one population");
+    assert_eq!(seeds.world, "world1");
+    assert_eq!(seeds.generations, 2);
+    assert_eq!(seeds.rng_seed, 7);
+    for s in &seeds.sets {
+        assert_eq!(s.antibodies.len(), 8);
+        assert!(s.antibodies.iter().flatten().count() >= 1);
+    }
+    let mut cfg = Config::default();
+    cfg.antibody.limits = seeds.limits;
+    for system in [System::Sie, System::Srl] {
+        AisController::for_system(&cfg, system, Some(&seeds), 1).unwrap();
+    }
+    assert!(image_size(&plot) > 1000);
+}
+
+#[test]
+fn nine_antigens_and_bad_arguments() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (c, t) = evolve(
+        d,
+        "nine.json",
+        &[
+            "--population",
+            "5",
+            "--max-generations",
+            "1",
+            "--antigens",
+            "9",
+        ],
+    );
+    assert_eq!(c, 0, "{t}");
+    let seeds = SeedsFile::load(&d.join("nine.json")).unwrap();
+    assert_eq!(seeds.sets[0].antibodies.len(), 9);
+    let (c, t) = evolve(d, "x.json", &["--population", "1"]);
+    assert_ne!(c, 0);
+    assert!(t.contains("size = 1"), "{t}");
+    let (c, t) = evolve(d, "x.json", &["--world", "nowhere"]);
+    assert_ne!(c, 0);
+    assert!(t.contains("nowhere"), "{t}");
+    std::fs::write(d.join("bad.toml"), "[ga]\nmutation_rat = 0.1\n").unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_epuckd"))
+        .current_dir(d)
+        .args(["evolve", "--quiet", "--config", "bad.toml"])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("mutation_rat") && e.contains("bad.toml"), "{e}");
+}
+
+fn image_size(p: &Path) -> u64 {
+    std::fs::metadata(p).map(|m| m.len()).unwrap_or(0)
+}
