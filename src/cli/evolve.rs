@@ -351,7 +351,11 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
             r.assessed.t, r.assessed.c, r.assessed.f, r.quality, r.z_u, r.z_s
         );
     }
+    let sim_s: f64 = result.history.iter().map(|r| r.sim_s).sum();
+    let evaluations = u64::from(result.generations) * (populations * size) as u64;
+    println!("evaluations={evaluations} sim_s={sim_s:.0}");
     println!("wall_s={wall:.2}");
+    println!("rtf={:.0}", sim_s / wall.max(1e-9));
     println!("seeds={}", args.out.display());
     Ok(ExitCode::SUCCESS)
 }

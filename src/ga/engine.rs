@@ -142,6 +142,9 @@ pub struct GenerationRecord {
     pub z_s: f64,
     /// Robots that reached the finish line.
     pub finished: usize,
+    /// Simulated seconds summed over every evaluation run of the generation.
+    #[serde(default)]
+    pub sim_s: f64,
     /// The criterion that stopped the GA after this generation, if any.
     pub stop: Option<StopReason>,
 }
@@ -338,7 +341,8 @@ impl<'a, P: Problem> Ga<'a, P> {
             .unwrap_or(assessed);
         let n_all = (p.populations * p.size) as f64;
         let mean_f = all.clone().map(|e| e.fitness).sum::<f64>() / n_all;
-        let finished = all.filter(|e| e.outcome.finished).count();
+        let finished = all.clone().filter(|e| e.outcome.finished).count();
+        let sim_s = all.map(|e| e.outcome.time_s).sum::<f64>();
         let traits: Vec<Vec<(Option<u8>, Option<u16>)>> = chosen
             .iter()
             .map(|e| self.problem.type_and_speed(&e.genome))
@@ -365,6 +369,7 @@ impl<'a, P: Problem> Ga<'a, P> {
             z_u: diversity(&types, SIGMA_U),
             z_s: diversity(&speeds, SIGMA_S),
             finished,
+            sim_s,
             stop,
         };
         history.push(record.clone());
