@@ -75,7 +75,13 @@ fn resume_after_a_kill_equals_an_uninterrupted_run() {
     let (c, t) = evolve(d, "part.json", &[&GA[..], &["--resume"]].concat());
     assert_eq!(c, 0, "{t}");
     assert_eq!(read(d, "full.json"), read(d, "part.json"));
+    assert!(
+        !d.join("part.json.checkpoint.json").exists(),
+        "the default checkpoint is removed once the seeds are written"
+    );
     // Resuming with other parameters is refused with a message naming the mismatch.
+    let (c, t) = evolve(d, "part.json", &[&GA[..], &["--halt-after", "1"]].concat());
+    assert_eq!(c, 3, "{t}");
     let (c, t) = evolve(
         d,
         "part.json",

@@ -84,7 +84,8 @@ pub struct Args {
     /// TOML file with `[ga]` (GA knobs) and `[eval]` (perception, RL, sim, camera) sections.
     #[arg(long)]
     pub config: Option<PathBuf>,
-    /// Checkpoint file (default: `<out>.checkpoint.json`).
+    /// Checkpoint file (default: `<out>.checkpoint.json`, removed once the seeds file is
+    /// written; an explicit checkpoint file is kept).
     #[arg(long)]
     pub checkpoint: Option<PathBuf>,
     /// Continue from the checkpoint instead of starting afresh.
@@ -319,6 +320,10 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
 
     let seeds = seeds_file(&result, &problem, scheme);
     seeds.save(&args.out).map_err(|e| anyhow::anyhow!("{e}"))?;
+    if args.checkpoint.is_none() && cp_path.exists() {
+        std::fs::remove_file(&cp_path)
+            .with_context(|| format!("cannot remove checkpoint {}", cp_path.display()))?;
+    }
     if let Some(plot) = &args.plot {
         let title = format!(
             "{} {}X{} SEED {} LIMITS {}",
