@@ -24,6 +24,7 @@ pub struct WanderAvoid {
     ticks_left: u32,
     escape: u32,
     escape_dir: i16,
+    seen: Option<(f64, u32)>,
 }
 
 impl WanderAvoid {
@@ -35,6 +36,7 @@ impl WanderAvoid {
             ticks_left: 0,
             escape: 0,
             escape_dir: 1,
+            seen: None,
         }
     }
 
@@ -47,6 +49,21 @@ impl WanderAvoid {
         rng: &mut R,
     ) -> (i16, i16) {
         let s = f64::from(self.speed);
+        // Remember blue for a second: the camera is not read while an obstacle is near.
+        let blue = match (blue, self.seen) {
+            (Some(x), _) => {
+                self.seen = Some((x, 15));
+                Some(x)
+            }
+            (None, Some((x, n))) if n > 0 => {
+                self.seen = Some((x, n - 1));
+                Some(x)
+            }
+            _ => {
+                self.seen = None;
+                None
+            }
+        };
         let right = prox[0].max(prox[1]).max(prox[2]);
         let left = prox[5].max(prox[6]).max(prox[7]);
         let front = prox[0].max(prox[7]).max(prox[1]).max(prox[6]);
@@ -60,6 +77,15 @@ impl WanderAvoid {
             self.escape = 3;
             self.escape_dir = if right > left { 1 } else { -1 };
             return ((-s * 0.6) as i16, (-s * 0.6) as i16);
+        }
+        if let Some(x) = blue
+            && prox[0].max(prox[7]) < NEAR
+        {
+            // Heading for blue with a clear front: squeeze past side obstacles (doors).
+            let x = x.clamp(-1.0, 1.0);
+            let side = (f64::from(left) - f64::from(right)) / f64::from(COLLISION);
+            let x = (x + side).clamp(-1.0, 1.0);
+            return ((s * (1.0 + 0.6 * x)) as i16, (s * (1.0 - 0.6 * x)) as i16);
         }
         if right.max(left) >= NEAR {
             // Turn away from the nearer side, slowing down the closer it is.
@@ -97,15 +123,17 @@ pub fn is_blue(px: u16) -> bool {
     b >= 20 && r < 10 && g < 24
 }
 
-/// Horizontal offset of the blue pixels' centroid in a `width`-wide RGB565 image: −1 (left
-/// edge) .. +1 (right edge), `None` if no pixel is blue.
+/// Horizontal offset of the blue pixels' centroid in the middle row of a `width`-wide RGB565
+/// image: −1 (left edge) .. +1 (right edge), `None` if no pixel there is blue.
 pub fn blue_offset(pixels: &[u16], width: u16) -> Option<f64> {
     let w = usize::from(width.max(1));
+    let rows = pixels.len() / w;
+    let mid = pixels.get(rows / 2 * w..(rows / 2 + 1) * w).unwrap_or(&[]);
     let (mut n, mut sum) = (0usize, 0usize);
-    for (i, &px) in pixels.iter().enumerate() {
+    for (x, &px) in mid.iter().enumerate() {
         if is_blue(px) {
             n += 1;
-            sum += i % w;
+            sum += x;
         }
     }
     (n > 0).then(|| (sum as f64 / n as f64 + 0.5) / w as f64 * 2.0 - 1.0)
@@ -134,14 +162,13 @@ pub fn drive<R: Rng + ?Sized>(
 ) -> (DriveEnd, u64) {
     let mut cycles = 0;
     loop {
-        let st = sim.supervisor();
-        if st.finished {
+        if sim.finished() {
             return (DriveEnd::Finished, cycles);
         }
-        if st.target_reached {
+        if sim.target_reached() {
             return (DriveEnd::TargetReached, cycles);
         }
-        if st.sim_time >= limit {
+        if sim.sim_time() >= limit {
             return (DriveEnd::TimeUp, cycles);
         }
         let prox = sim.proximity();
@@ -170,10 +197,10 @@ mod tests {
         let g = rgb565([200, 200, 200]);
         let mut img = vec![g; 15 * 3];
         assert_eq!(blue_offset(&img, 15), None);
-        img[7] = b;
+        img[15 + 7] = b;
         assert_eq!(blue_offset(&img, 15), Some(0.0));
-        img[7] = g;
-        img[0] = b;
+        img[15 + 7] = g;
+        img[15] = b;
         assert!(blue_offset(&img, 15).is_some_and(|x| x < -0.9));
     }
 }

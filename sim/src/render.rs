@@ -155,8 +155,8 @@ pub fn render(sim: &Sim, opts: &RenderOptions) -> RgbImage {
     // Trajectory.
     let tr = sim.trajectory();
     for p in tr.points.windows(2) {
-        let a = V2::new(p[0].pose.x, p[0].pose.y);
-        let bb = V2::new(p[1].pose.x, p[1].pose.y);
+        let a = V2::new(p[0].x, p[0].y);
+        let bb = V2::new(p[1].x, p[1].y);
         cv.segment(a, bb, 1.5 / k, [255, 140, 0]);
     }
     let start = V2::new(tr.start.x, tr.start.y);
