@@ -89,7 +89,7 @@ pub enum GaError {
     },
 }
 
-/// The GA's knobs: the paper's constants (§4.2–4.4, §6.1) and the [PROPOSED] defaults of
+/// The GA's knobs: the paper's constants (§4.2–4.4, §6.1) and the \[PROPOSED\] defaults of
 /// algorithm-notes.md §5 for what it leaves open.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]

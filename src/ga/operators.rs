@@ -5,7 +5,7 @@
 //! * **Crossover**, parents of different types `U` (a null entry counts as a type of its
 //!   own): the child copies all attribute values of one parent, picked at random.
 //! * **Crossover**, same type: one of three methods with equal probability
-//!   (algorithm-notes §5.2 [PROPOSED]):
+//!   (algorithm-notes §5.2 \[PROPOSED\]):
 //!   1. *average* — the mean of the two parents' values, rounded to the nearest integer
 //!      (halves up); `D` is never averaged but taken from a random parent;
 //!   2. *random pick* — every active attribute from a parent picked at random;
