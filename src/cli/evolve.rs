@@ -24,7 +24,7 @@ use serde::{Deserialize, Serialize};
 use epuckd::antibody::LimitsKind;
 use epuckd::antigen::AntigenScheme;
 use epuckd::ga::checkpoint::Checkpoint;
-use epuckd::ga::evaluation::{EvalConfig, LtlProblem};
+use epuckd::ga::evaluation::{EvalConfig, EvalPath, LtlProblem};
 use epuckd::ga::ltl::Robot;
 use epuckd::ga::plot::write_convergence_png;
 use epuckd::ga::{Ga, GaKnobs, GaParams, GaResult, GenerationRecord, StepOutcome, StoppingRule};
@@ -244,9 +244,6 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
         None if args.world == "world2" => StoppingRule::World2,
         None => StoppingRule::World1,
     };
-    if args.through_link {
-        bail!("--through-link is not available yet (needs the link session and virtual robot)");
-    }
     let world = epuck_sim::World::load(&args.world)
         .map_err(|e| anyhow::anyhow!("--world {}: {e}", args.world))?;
     let mut eval = cfg_file.eval.clone();
@@ -260,7 +257,12 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
         knobs: knobs.clone(),
         max_generations: args.max_generations,
     };
-    let problem = LtlProblem::new(&args.world, world, eval, limits, knobs);
+    let path = if args.through_link {
+        EvalPath::ThroughLink
+    } else {
+        EvalPath::Direct
+    };
+    let problem = LtlProblem::new(&args.world, world, eval, limits, knobs).with_path(path);
     let ga = Ga::new(&problem, params).map_err(|e| anyhow::anyhow!("{e}"))?;
     let cp_path = args
         .checkpoint

@@ -18,12 +18,14 @@ use serde::{Deserialize, Serialize};
 use crate::antibody::{AntibodyLimits, LimitsKind};
 use crate::controller::{Controller, Step, run_cycle};
 use crate::frame::{CameraImage, SensorFrame, SensorRequest};
+use crate::proto::camera::{CameraGeometry, MODE_RGB565};
 
 use super::GaKnobs;
 use super::engine::Problem;
 use super::fitness::RunOutcome;
 use super::ltl::{Behaviour, LtlConfig, LtlController, LtlStats, Robot};
 use super::operators::breed_antibody;
+use super::through_link::evaluate_through_link;
 
 /// Which collision count is `^L C` (algorithm-notes §5.6, decision 9).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -36,7 +38,10 @@ pub enum CollisionCount {
     Contacts,
 }
 
-/// The camera the controller reads (§3: 15 × 3 pixels over 0.3 rad).
+/// The camera the controller reads (§3: 15 × 3 pixels over 0.3 rad). The default field of
+/// view is what an e-puck1 actually delivers for that request — `J,1,15,3,15`, 15 × 15
+/// sensor columns of 640 over 0.84 rad = 0.2953 rad — so that the direct path, the
+/// through-link path and a real robot see the same image.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CameraSpec {
@@ -50,10 +55,16 @@ pub struct CameraSpec {
 
 impl Default for CameraSpec {
     fn default() -> Self {
-        CameraSpec {
+        let g = CameraGeometry {
+            mode: MODE_RGB565,
             width: 15,
             height: 3,
-            fov_rad: 0.3,
+            zoom: 15,
+        };
+        CameraSpec {
+            width: g.width,
+            height: g.height,
+            fov_rad: g.fov_rad(),
         }
     }
 }
@@ -178,9 +189,21 @@ pub fn evaluate_direct(
     }
 }
 
+/// How an evaluation reaches the simulator.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum EvalPath {
+    /// Calling the simulator's body directly.
+    #[default]
+    Direct,
+    /// Real protocol bytes to the virtual robot over a loopback link in virtual time
+    /// ([`super::through_link`]); gives the same results as `Direct`.
+    ThroughLink,
+}
+
 /// The LTL as a GA [`Problem`]: evolve rows of `B_ij` in one world.
 #[derive(Debug, Clone)]
 pub struct LtlProblem {
+    path: EvalPath,
     world_name: String,
     world: World,
     cfg: EvalConfig,
@@ -199,6 +222,7 @@ impl LtlProblem {
         knobs: GaKnobs,
     ) -> LtlProblem {
         LtlProblem {
+            path: EvalPath::Direct,
             world_name: world_name.to_string(),
             world,
             cfg,
@@ -206,6 +230,18 @@ impl LtlProblem {
             limits: limits.limits(),
             knobs,
         }
+    }
+
+    /// This problem evaluating through `path` (not part of [`Problem::describe`]: both
+    /// paths give the same results, so their checkpoints are interchangeable).
+    pub fn with_path(mut self, path: EvalPath) -> LtlProblem {
+        self.path = path;
+        self
+    }
+
+    /// The evaluation path.
+    pub fn path(&self) -> EvalPath {
+        self.path
     }
 
     /// The world's name.
@@ -233,18 +269,15 @@ impl LtlProblem {
         (rng.next_u64(), rng.next_u64())
     }
 
-    /// Evaluate with the seeds drawn from `rng` (as the GA does), returning the full report.
-    pub fn run(&self, robot: &Robot, mut rng: ChaCha8Rng) -> RunReport {
+    /// Evaluate with the seeds drawn from `rng` (as the GA does) on this problem's path,
+    /// returning the full report.
+    pub fn run(&self, robot: &Robot, mut rng: ChaCha8Rng) -> Result<RunReport, String> {
         let (sim_seed, ctl_seed) = Self::seeds(&mut rng);
-        evaluate_direct(
-            robot,
-            &self.world,
-            &self.cfg,
-            self.limits,
-            &self.knobs,
-            sim_seed,
-            ctl_seed,
-        )
+        let (w, c, l, k) = (&self.world, &self.cfg, self.limits, &self.knobs);
+        match self.path {
+            EvalPath::Direct => Ok(evaluate_direct(robot, w, c, l, k, sim_seed, ctl_seed)),
+            EvalPath::ThroughLink => evaluate_through_link(robot, w, c, l, k, sim_seed, ctl_seed),
+        }
     }
 }
 
@@ -264,7 +297,7 @@ impl Problem for LtlProblem {
     }
 
     fn evaluate(&self, genome: &Robot, rng: ChaCha8Rng) -> Result<(Robot, RunOutcome), String> {
-        let r = self.run(genome, rng);
+        let r = self.run(genome, rng)?;
         Ok((r.robot, r.outcome))
     }
 

@@ -9,6 +9,7 @@
 //! * [`evaluation`] — evaluation runs in world1 / world2 through the sim's supervisor, and
 //!   [`evaluation::LtlProblem`], the LTL as a GA problem;
 //! * [`ltl`] — the LTL evaluation controller with the behaviour array row `B_i·` (§4.2);
+//! * [`through_link`] — the same evaluation over the wire protocol and the virtual robot;
 //! * [`plot`] — the convergence PNG;
 //! * [`engine`] — the generation loop over one or five autonomous populations, with
 //!   evaluations in parallel (rayon) and every random stream derived from
@@ -28,6 +29,7 @@ pub mod operators;
 pub mod plot;
 pub mod selection;
 pub mod stopping;
+pub mod through_link;
 
 use serde::{Deserialize, Serialize};
 
