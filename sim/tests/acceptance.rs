@@ -574,3 +574,14 @@ fn a_bad_world_file_names_the_file_and_field() {
     assert!(e.is_some_and(|e| e.contains("missing.toml")));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn sim_works_as_a_boxed_body() {
+    let w = World::builtin("pen").unwrap_or_else(|e| panic!("{e}"));
+    let mut body: Box<dyn Body + Send> = Box::new(Sim::new(&w, 1));
+    body.set_wheel_speeds(200, 200);
+    body.advance(CONTROL_PERIOD);
+    assert_eq!(body.sim_time(), CONTROL_PERIOD);
+    assert_eq!(body.ambient(), [3800; 8]);
+    assert_eq!(body.camera(15, 3, 0.3).len(), 45);
+}

@@ -1,0 +1,61 @@
+//! `epuckd sim render`: writes a PNG, and bad input fails with one line naming the problem.
+
+use std::process::Command;
+
+fn epuckd() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_epuckd"))
+}
+
+#[test]
+fn render_writes_a_png() {
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let out = dir.path().join("pen.png");
+    let o = epuckd()
+        .args([
+            "sim",
+            "render",
+            "--world",
+            "pen",
+            "--seconds",
+            "20",
+            "--px-per-m",
+            "50",
+        ])
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let png = std::fs::read(&out).unwrap_or_default();
+    assert!(png.starts_with(b"\x89PNG"));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        stdout.contains("world=pen") && stdout.contains("contacts="),
+        "{stdout}"
+    );
+}
+
+#[test]
+fn bad_worlds_fail_with_one_line() {
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let bad = dir.path().join("bad.toml");
+    let text = "name = \"x\"\n[robot]\nat = [0, 0]\n[[walls]]\na = [1, 0]\nb = [1, 1]\nfoo = 1\n";
+    std::fs::write(&bad, text).unwrap_or_else(|e| panic!("{e}"));
+    for world in [
+        bad.to_string_lossy().into_owned(),
+        "no-such-world".to_string(),
+    ] {
+        let o = epuckd()
+            .args(["sim", "render", "--world", &world, "--out"])
+            .arg(dir.path().join("x.png"))
+            .output()
+            .unwrap_or_else(|e| panic!("{e}"));
+        assert!(!o.status.success());
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+        assert!(
+            err.contains("foo") || err.contains("no-such-world"),
+            "{err}"
+        );
+    }
+}
