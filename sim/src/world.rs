@@ -82,7 +82,7 @@
 //! ```
 //!
 //! The paper gives none of the sizes (they are only in its Figs 2–6); the built-in worlds
-//! take the [PROPOSED] parametric layouts of algorithm-notes.md §8.2 (1 m rooms, 0.15 m doors,
+//! take the \[PROPOSED\] parametric layouts of algorithm-notes.md §8.2 (1 m rooms, 0.15 m doors,
 //! 0.05 m markers, a 1.5 m STL arena with four pillars and a 0.06 m block, the 1.26 m pen).
 
 use std::path::Path;
@@ -846,5 +846,32 @@ b = [1, 0]
         );
         let e = err_of(&MINI.replace("[0.5, 0.5]", "\"x\""));
         assert!(e.contains("<world>:4:"), "{e}");
+    }
+}
+
+#[cfg(test)]
+mod proptests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// Arbitrary text never panics the loader.
+        #[test]
+        fn random_text_never_panics(s in "\\PC{0,400}") {
+            let _ = World::from_toml_str(&s);
+        }
+
+        /// Mutated built-in worlds never panic the loader, and what loads can be simulated.
+        #[test]
+        fn mutated_worlds_never_panic(cut in 0usize..4000, junk in "[\\[\\]=a-z0-9.,\" \\n-]{0,12}") {
+            let text = builtin_text("world2").unwrap_or_default();
+            let cut = cut.min(text.len());
+            let cut = (0..=cut).rev().find(|&i| text.is_char_boundary(i)).unwrap_or(0);
+            let mutated = format!("{}{}{}", &text[..cut], junk, &text[cut..]);
+            if let Ok(w) = World::from_toml_str(&mutated) {
+                let mut sim = crate::Sim::new(&w, 1);
+                crate::Body::advance(&mut sim, std::time::Duration::from_secs(2));
+            }
+        }
     }
 }

@@ -97,6 +97,25 @@ fn ir_wall_in_front_of_ps0_reads_the_old_table() {
 }
 
 #[test]
+fn ir_multi_ray_aperture_averages() {
+    let sx = {
+        let mut probe = Sim::new(&wall_world(10.0), 0);
+        face_ps0_east(&mut probe)
+    };
+    let cfg = SimConfig {
+        ir_noise: false,
+        ir_rays: 5,
+        ir_aperture_rad: 0.5,
+        ..SimConfig::default()
+    };
+    let mut sim = Sim::with_config(&wall_world(sx + 0.02), 3, cfg);
+    face_ps0_east(&mut sim);
+    let v = f64::from(sim.proximity()[0]);
+    // Oblique rays see the wall slightly farther away: a little below the 676 of 2 cm.
+    assert!(v < 676.0 && v > 600.0, "{v}");
+}
+
+#[test]
 fn ir_new_table_and_far_readings() {
     let cfg = SimConfig {
         ir_table: IrTable::New,
@@ -498,6 +517,16 @@ fn runs_are_replaced_deterministically() {
     assert_eq!(o0.len(), 3);
     s.reset_run(1);
     assert_ne!(obstacles(&s), o0);
+    // Random placement never overlaps anything.
+    for name in ["world3", "world4", "pen"] {
+        let w = World::builtin(name).unwrap_or_else(|e| panic!("{e}"));
+        let mut sim = Sim::new(&w, 21);
+        for run in 0..200 {
+            sim.reset_run(run);
+            assert_no_overlap(&sim, name);
+            assert_eq!(sim.wanderer_poses().len(), 1, "{name} run {run}");
+        }
+    }
 }
 
 #[test]
@@ -544,4 +573,15 @@ fn a_bad_world_file_names_the_file_and_field() {
         .map(|e| e.to_string());
     assert!(e.is_some_and(|e| e.contains("missing.toml")));
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn sim_works_as_a_boxed_body() {
+    let w = World::builtin("pen").unwrap_or_else(|e| panic!("{e}"));
+    let mut body: Box<dyn Body + Send> = Box::new(Sim::new(&w, 1));
+    body.set_wheel_speeds(200, 200);
+    body.advance(CONTROL_PERIOD);
+    assert_eq!(body.sim_time(), CONTROL_PERIOD);
+    assert_eq!(body.ambient(), [3800; 8]);
+    assert_eq!(body.camera(15, 3, 0.3).len(), 45);
 }
