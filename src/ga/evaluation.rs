@@ -43,7 +43,7 @@ pub enum CollisionCount {
 /// sensor columns of 640 over 0.84 rad = 0.2953 rad — so that the direct path, the
 /// through-link path and a real robot see the same image.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct CameraSpec {
     /// Width in pixels.
     pub width: u16,
