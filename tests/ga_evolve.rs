@@ -167,3 +167,67 @@ fn nine_antigens_and_bad_arguments() {
 fn image_size(p: &Path) -> u64 {
     std::fs::metadata(p).map(|m| m.len()).unwrap_or(0)
 }
+
+#[test]
+fn resume_after_a_real_sigkill() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("small.toml"), SMALL).unwrap();
+    let args = |out: &str| -> Vec<String> {
+        [
+            "evolve",
+            "--world",
+            "world1",
+            "--seed",
+            "9",
+            "--quiet",
+            "--populations",
+            "2",
+            "--size",
+            "4",
+            "--max-generations",
+            "6",
+            "--config",
+            "small.toml",
+            "--checkpoint",
+            "cp.json",
+            "--out",
+            out,
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect()
+    };
+    let mut child = Command::new(env!("CARGO_BIN_EXE_epuckd"))
+        .current_dir(d)
+        .args(args("killed.json"))
+        .spawn()
+        .unwrap();
+    // Kill -9 as soon as the first checkpoint is on disk (checkpoints are atomic renames,
+    // so whatever is there is complete).
+    let cp = d.join("cp.json");
+    for _ in 0..6000 {
+        if cp.exists() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    assert!(cp.exists(), "no checkpoint appeared");
+    let _ = child.kill();
+    let _ = child.wait();
+    let o = Command::new(env!("CARGO_BIN_EXE_epuckd"))
+        .current_dir(d)
+        .args(args("killed.json"))
+        .arg("--resume")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    std::fs::remove_file(&cp).unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_epuckd"))
+        .current_dir(d)
+        .args(args("straight.json"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(read(d, "killed.json"), read(d, "straight.json"));
+}

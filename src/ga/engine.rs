@@ -564,6 +564,49 @@ mod tests {
     }
 
     #[test]
+    fn convergence_is_assessed_on_the_right_robots() {
+        // One population: the mean of the five fittest; five populations: the fittest of each.
+        for (pops, size) in [(1usize, 9usize), (5, 3)] {
+            let ga = Ga::new(&Toy, params(pops, size)).unwrap();
+            let s0 = ga.start();
+            let evaluated = ga.evaluate_all(&s0).unwrap();
+            let rec = match ga.step(&s0).unwrap() {
+                StepOutcome::Continue(rec, _) => rec,
+                StepOutcome::Finished(r) => r.history[0].clone(),
+            };
+            let picked: Vec<&Evaluated<Vec<u16>>> = if pops == 1 {
+                ranking(&evaluated[0])
+                    .into_iter()
+                    .take(5)
+                    .map(|i| &evaluated[0][i])
+                    .collect()
+            } else {
+                evaluated.iter().map(|p| &p[ranking(p)[0]]).collect()
+            };
+            assert_eq!(picked.len(), 5);
+            let t = picked.iter().map(|e| e.task_time).sum::<f64>() / 5.0;
+            let c = picked
+                .iter()
+                .map(|e| f64::from(e.outcome.collisions))
+                .sum::<f64>()
+                / 5.0;
+            assert!(
+                (rec.assessed.t - t).abs() < 1e-9,
+                "{pops}: {} vs {t}",
+                rec.assessed.t
+            );
+            assert!((rec.assessed.c - c).abs() < 1e-9);
+            assert!((rec.assessed.f - (t + c)).abs() < 1e-9);
+            let best = evaluated
+                .iter()
+                .flatten()
+                .map(|e| e.fitness)
+                .fold(f64::INFINITY, f64::min);
+            assert_eq!(rec.best.f, best);
+        }
+    }
+
+    #[test]
     fn elitism_keeps_the_best() {
         let mut p = params(1, 8);
         p.knobs.elitism = true;
