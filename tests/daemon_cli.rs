@@ -159,3 +159,26 @@ fn command_line_overrides_the_file() {
     );
     assert!(stdout.contains("total: runs=1"), "{stdout}");
 }
+
+/// The README's first command (from a checkout: config/epuckd.toml and the shipped
+/// config/seeds.json), in virtual time: the SIE finds the ball in the pen within the caps.
+#[test]
+fn readme_first_command_with_the_shipped_seeds() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let out = epuckd(root, &["--transport", "sim", "--fast", "--runs", "2"]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let runs: Vec<&str> = stdout.lines().filter(|l| l.starts_with("run ")).collect();
+    assert_eq!(runs.len(), 2, "{stdout}");
+    for r in runs {
+        assert!(r.contains(" found: "), "{r}");
+    }
+    assert!(
+        stdout.contains("total: runs=2 found=2 failures=0"),
+        "{stdout}"
+    );
+}
