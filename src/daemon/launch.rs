@@ -195,6 +195,9 @@ pub async fn run(
     // SIGTERM and pets the watchdog) takes over after that.
     link.reconnect_attempts = 3;
     let notifier = opts.notifier;
+    // Ready once the input is known good: waiting for a robot that is switched off is part
+    // of the service's normal life (the watchdog is petted meanwhile).
+    notifier.ready(&format!("connecting to {endpoint:?}"));
 
     let (io, starts) = match &endpoint {
         Endpoint::Sim => {
