@@ -182,3 +182,49 @@ fn readme_first_command_with_the_shipped_seeds() {
         "{stdout}"
     );
 }
+
+/// Type=notify: READY, watchdog pings from the loop, STATUS with the run summary, STOPPING —
+/// received on a stand-in for systemd's notify socket.
+#[test]
+fn systemd_notifications() {
+    use std::os::unix::net::UnixDatagram;
+    let dir = tempfile::tempdir().unwrap();
+    let sock_path = dir.path().join("notify.sock");
+    let sock = UnixDatagram::bind(&sock_path).unwrap();
+    sock.set_read_timeout(Some(std::time::Duration::from_secs(60)))
+        .unwrap();
+    // Read as the daemon writes (a full socket queue would block the sender).
+    let reader = std::thread::spawn(move || {
+        let mut msgs = Vec::new();
+        let mut buf = [0u8; 4096];
+        while let Ok(n) = sock.recv(&mut buf) {
+            let m = String::from_utf8_lossy(&buf[..n]).into_owned();
+            let last = m.contains("STOPPING=1");
+            msgs.push(m);
+            if last {
+                break;
+            }
+        }
+        msgs
+    });
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let out = Command::new(env!("CARGO_BIN_EXE_epuckd"))
+        .args(["--transport", "sim", "--fast", "--runs", "1"])
+        .current_dir(root)
+        .env("RUST_LOG", "off")
+        .env("NOTIFY_SOCKET", &sock_path)
+        .env("WATCHDOG_USEC", "2000000")
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let msgs = reader.join().unwrap();
+    let all = msgs.join("\n");
+    assert!(msgs[0].contains("READY=1"), "{all}");
+    assert!(msgs.iter().any(|m| m.contains("WATCHDOG=1")), "{all}");
+    assert!(all.contains("STATUS=run 1 found:"), "{all}");
+    assert!(msgs.last().unwrap().contains("STOPPING=1"), "{all}");
+}
