@@ -277,7 +277,7 @@ async fn epuckd_run(resolved: Resolved) -> anyhow::Result<ExitCode> {
     if let Some(f) = &file {
         tracing::debug!("config {}", f.display());
     }
-    let (tx, mut rx) = mpsc::unbounded_channel();
+    let (tx, rx) = mpsc::unbounded_channel();
     signals::forward_signals(tx).context("installing signal handlers")?;
     // Summaries go to stdout, unless the telemetry does.
     let out: Box<dyn Write + Send> = if config.daemon.telemetry.as_deref() == Some(Path::new("-")) {
@@ -291,8 +291,9 @@ async fn epuckd_run(resolved: Resolved) -> anyhow::Result<ExitCode> {
         ..LaunchOptions::default()
     };
     // Library errors carry their cause in one line already: print them as they are.
-    launch::run(&config, &mut rx, opts)
+    launch::spawn(config, rx, opts)
         .await
+        .context("the daemon task")?
         .map_err(|e| anyhow!("{e}"))?;
     Ok(ExitCode::SUCCESS)
 }

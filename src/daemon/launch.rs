@@ -296,3 +296,17 @@ async fn open_session(
         .map(SessionIo::new)
         .map_err(|e| LinkFault::new(e.to_string()))
 }
+
+/// [`run`] as a task of the current runtime.
+///
+/// Prefer this to awaiting [`run`] inside `Runtime::block_on`: the future given to
+/// `block_on` is polled outside the scheduler, so every wake-up of the loop by the
+/// in-process virtual robot would go through the I/O driver (an eventfd write and an extra
+/// `epoll_wait`); as a task, such wake-ups stay in the scheduler's run queue.
+pub fn spawn(
+    config: Config,
+    mut control: mpsc::UnboundedReceiver<Control>,
+    opts: LaunchOptions,
+) -> tokio::task::JoinHandle<Result<Finished, LaunchError>> {
+    tokio::spawn(async move { run(&config, &mut control, opts).await })
+}

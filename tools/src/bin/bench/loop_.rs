@@ -45,6 +45,56 @@ fn percentile(sorted: &[f64], p: f64) -> f64 {
     sorted[i.min(sorted.len() - 1)]
 }
 
+/// CPU per wake-up of a bare 192 ms tokio interval doing nothing: what sleeping and waking
+/// costs on this machine, whatever the loop does.
+fn idle_wakeup_cpu_us(ticks: u32) -> anyhow::Result<f64> {
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()?;
+    Ok(rt.block_on(async {
+        let mut iv = tokio::time::interval(Duration::from_millis(192));
+        iv.tick().await;
+        let c0 = cpu_ns();
+        for _ in 0..ticks {
+            iv.tick().await;
+        }
+        (cpu_ns() - c0) as f64 / 1e3 / f64::from(ticks)
+    }))
+}
+
+/// CPU per cycle of the same daemon in virtual time (`--fast`): the loop's own work — the
+/// controller, both codecs, the virtual robot and the simulator — without any sleeping.
+fn work_us_per_cycle(cfg: &Config) -> anyhow::Result<f64> {
+    let mut cfg = cfg.clone();
+    cfg.daemon.fast = true;
+    cfg.daemon.runs = Some(3);
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .start_paused(true)
+        .build()?;
+    let (_tx, mut rx) = mpsc::unbounded_channel();
+    let c0 = cpu_ns();
+    let fin = rt
+        .block_on(launch::run(
+            &cfg,
+            &mut rx,
+            LaunchOptions {
+                out: Box::new(std::io::sink()),
+                ..LaunchOptions::default()
+            },
+        ))
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let cpu = cpu_ns() - c0;
+    let cycles: u64 = fin
+        .report
+        .context("the daemon did not start")?
+        .summaries
+        .iter()
+        .map(|s| s.cycles)
+        .sum();
+    Ok(cpu as f64 / 1e3 / cycles.max(1) as f64)
+}
+
 pub fn run() -> anyhow::Result<()> {
     let secs: u64 = std::env::var("EPUCKD_BENCH_LOOP_SECS")
         .ok()
@@ -62,25 +112,33 @@ pub fn run() -> anyhow::Result<()> {
         .enable_all()
         .build()
         .context("tokio runtime")?;
-    let (cpu, finished) = rt.block_on(async {
-        let (tx, mut rx) = mpsc::unbounded_channel();
-        tokio::spawn(async move {
-            tokio::time::sleep(Duration::from_secs(secs)).await;
+    let (samples, finished) = rt.block_on(async {
+        let (tx, rx) = mpsc::unbounded_channel();
+        // CPU is sampled inside the steady state (after start-up, before shutdown).
+        let sampler = tokio::spawn(async move {
+            let warm = Duration::from_secs(secs.min(10)) / 2;
+            tokio::time::sleep(warm).await;
+            let a = (tokio::time::Instant::now(), cpu_ns());
+            tokio::time::sleep(Duration::from_secs(secs) - warm * 2).await;
+            let b = (tokio::time::Instant::now(), cpu_ns());
+            tokio::time::sleep(warm).await;
             let _ = tx.send(Control::Shutdown);
+            (a, b)
         });
-        let cpu0 = cpu_ns();
-        let r = launch::run(
-            &cfg,
-            &mut rx,
+        let r = launch::spawn(
+            cfg.clone(),
+            rx,
             LaunchOptions {
                 out: Box::new(std::io::sink()),
                 record_timing: true,
                 ..LaunchOptions::default()
             },
         )
-        .await;
-        (cpu_ns() - cpu0, r)
-    });
+        .await
+        .context("the daemon task")?;
+        anyhow::Ok((sampler.await, r))
+    })?;
+    let ((t1, cpu1), (t2, cpu2)) = samples.context("cpu sampler")?;
     let report = finished
         .map_err(|e| anyhow::anyhow!("{e}"))?
         .report
@@ -94,11 +152,11 @@ pub fn run() -> anyhow::Result<()> {
     periods.sort_by(f64::total_cmp);
     let mut late: Vec<f64> = t.iter().map(|c| c.late.as_secs_f64() * 1e3).collect();
     late.sort_by(f64::total_cmp);
-    let cycles = report
-        .summaries
+    let cycles: u64 = report.summaries.iter().map(|s| s.cycles).sum();
+    let steady = t
         .iter()
-        .map(|s| s.cycles)
-        .sum::<u64>()
+        .filter(|c| c.woke >= t1 && c.woke < t2)
+        .count()
         .max(1);
     println!("loop_cycles={cycles}");
     println!("loop_missed_ticks={}", report.missed_ticks);
@@ -110,8 +168,10 @@ pub fn run() -> anyhow::Result<()> {
     );
     println!(
         "loop_cpu_us_per_cycle={:.1}",
-        cpu as f64 / 1e3 / cycles as f64
+        (cpu2 - cpu1) as f64 / 1e3 / steady as f64
     );
     println!("loop_rss_mib={:.1}", rss_peak_mib());
+    println!("loop_work_us_per_cycle={:.1}", work_us_per_cycle(&cfg)?);
+    println!("loop_idle_wakeup_cpu_us={:.1}", idle_wakeup_cpu_us(26)?);
     Ok(())
 }
