@@ -136,3 +136,50 @@ async fn epuck2_wifi_over_loopback() {
     tokio::time::sleep(Duration::from_millis(50)).await;
     assert_eq!(b.with(|b| b.wheel_speeds()), [0, 0], "stopped on close");
 }
+
+/// TEAM.md decision 4: in paused time the through-link run moves the body exactly like the
+/// direct one (sense, decide, actuate, advance 192 ms).
+#[tokio::test(start_paused = true)]
+async fn through_link_is_bit_identical_to_direct() {
+    use epuck_sim::Body;
+    let decide = |p: [u16; 8], k: i16| {
+        if p[0] + p[7] > 200 {
+            WheelCommand::speeds(-300, 300)
+        } else {
+            WheelCommand::speeds(400 + k, 380)
+        }
+    };
+    let start = || PlainBody::new().with_pose(-0.1, 0.05, 0.3);
+    // Direct.
+    let mut direct = start();
+    let mut direct_prox = Vec::new();
+    for k in 0..40 {
+        let p = direct.proximity();
+        direct_prox.push(p);
+        let c = decide(p, k);
+        direct.set_wheel_speeds(c.left, c.right);
+        direct.advance(Duration::from_millis(192));
+    }
+    // Through the link.
+    let b = SharedBody::new(start());
+    let conn = virtual_robot::loopback(robot(&b, RobotModel::Epuck1, Protocol::Sercom), |s| s);
+    let mut s = Session::open(
+        conn,
+        RobotModel::Epuck1,
+        Protocol::Sercom,
+        &LinkConfig::default(),
+    )
+    .await
+    .unwrap();
+    let mut link_prox = Vec::new();
+    for k in 0..40 {
+        let f = s.sense(SensorRequest::PROXIMITY).await.unwrap();
+        link_prox.push(f.proximity);
+        s.actuate(decide(f.proximity, k)).await.unwrap();
+        tokio::time::sleep(Duration::from_millis(192)).await;
+    }
+    s.sense(SensorRequest::PROXIMITY).await.unwrap(); // lets the robot catch up
+    assert_eq!(link_prox, direct_prox);
+    assert_eq!(b.with(|x| x.pose), direct.pose);
+    s.close().await.unwrap();
+}
