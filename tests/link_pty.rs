@@ -119,3 +119,41 @@ async fn the_cli_serves_a_simulated_epuck1_on_a_pty() {
     s.actuate(WheelCommand::speeds(300, 300)).await.unwrap();
     s.close().await.unwrap();
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_cli_serves_asercom2_over_a_bluetooth_like_pty() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("epuck2");
+    let p = path.to_str().unwrap();
+    let (_child, line) = start(&[
+        "--robot",
+        "epuck2",
+        "--listen",
+        &format!("pty:{p}"),
+        "--link",
+        "bt",
+        "--world",
+        "plain",
+    ]);
+    assert!(line.contains("epuck2"), "{line}");
+    let mut s = Session::open(
+        Transport::serial(&path),
+        RobotModel::Epuck2,
+        Protocol::Sercom,
+        &LinkConfig::fast(),
+    )
+    .await
+    .unwrap();
+    assert!(s.firmware().unwrap().starts_with("v,Version 2.0"));
+    let f = s
+        .sense(SensorRequest {
+            steps: true,
+            ..SensorRequest::PROXIMITY_CAMERA
+        })
+        .await
+        .unwrap();
+    assert!(f.epuck2.is_some() && f.steps.is_some());
+    assert_eq!(f.image.map(|i| i.rgb.len()), Some(45));
+    s.actuate(WheelCommand::speeds(300, 300)).await.unwrap();
+    s.close().await.unwrap();
+}

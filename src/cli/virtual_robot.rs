@@ -141,6 +141,13 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
     }
 }
 
+/// One status line on stdout; a closed stdout (e.g. `| head -1`) is not an error.
+fn say(line: &str) {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    let _ = writeln!(out, "{line}").and_then(|()| out.flush());
+}
+
 async fn run<B: Body + Send>(
     body: B,
     args: &Args,
@@ -153,11 +160,11 @@ async fn run<B: Body + Send>(
     let served = async {
         match &listen {
             Listen::Pty(path) => listen::serve_pty(&mut robot, path, &imp, |pty| {
-                println!(
+                say(&format!(
                     "virtual {name} on pty:{} -> {}",
                     pty.path.display(),
                     pty.device
-                );
+                ));
             })
             .await
             .with_context(|| format!("pty {}", path.display())),
@@ -165,8 +172,8 @@ async fn run<B: Body + Send>(
                 let l = tokio::net::TcpListener::bind(addr.as_str())
                     .await
                     .with_context(|| format!("cannot listen on tcp:{addr}"))?;
-                println!("virtual {name} on tcp:{}", l.local_addr()?);
-                listen::serve_tcp(&mut robot, l, &imp, |peer| println!("client {peer}"))
+                say(&format!("virtual {name} on tcp:{}", l.local_addr()?));
+                listen::serve_tcp(&mut robot, l, &imp, |peer| say(&format!("client {peer}")))
                     .await
                     .with_context(|| format!("tcp:{addr}"))
             }
