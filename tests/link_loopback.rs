@@ -183,3 +183,65 @@ async fn through_link_is_bit_identical_to_direct() {
     assert_eq!(b.with(|x| x.pose), direct.pose);
     s.close().await.unwrap();
 }
+
+/// The same with the real simulator: after `open`, `reset_run(0)` puts the run at time zero
+/// and the through-link run reproduces the direct one exactly (noise included).
+#[tokio::test(start_paused = true)]
+async fn through_link_sim_run_matches_the_direct_run() {
+    use epuck_sim::{Body, CONTROL_PERIOD, Sim, World};
+    let world = World::load("world1").unwrap();
+    let decide = |p: [u16; 8]| {
+        if p.iter().max().copied().unwrap_or(0) > 300 {
+            WheelCommand::speeds(-400, 400)
+        } else {
+            WheelCommand::speeds(500, 450)
+        }
+    };
+    let mut direct = Sim::new(&world, 9);
+    let mut want = Vec::new();
+    for _ in 0..150 {
+        let p = direct.proximity();
+        let img = direct.camera(15, 3, 0.3);
+        want.push((p, img));
+        let c = decide(p);
+        direct.set_wheel_speeds(c.left, c.right);
+        direct.advance(CONTROL_PERIOD);
+    }
+    // Horizontal detail (where a field-of-view mismatch would show) in some images.
+    let detailed = want
+        .iter()
+        .filter(|(_, img)| img[15..30].windows(2).any(|w| w[0] != w[1]))
+        .count();
+    assert!(
+        detailed > 5,
+        "only {detailed} images with horizontal detail"
+    );
+    let b = SharedBody::new(Sim::new(&world, 9));
+    let robot = virtual_robot::shared(VirtualRobot::new(
+        b.clone(),
+        RobotModel::Epuck1,
+        Protocol::Sercom,
+        Options::default(),
+    ));
+    let mut s = Session::open(
+        virtual_robot::loopback(robot, |s| s),
+        RobotModel::Epuck1,
+        Protocol::Sercom,
+        &LinkConfig::default(),
+    )
+    .await
+    .unwrap();
+    b.with(|sim| sim.reset_run(0));
+    for (k, (p, img)) in want.iter().enumerate() {
+        let f = s.sense(SensorRequest::PROXIMITY_CAMERA).await.unwrap();
+        assert_eq!(&f.proximity, p, "cycle {k}");
+        let wire: Vec<[u8; 3]> = img
+            .iter()
+            .map(|&px| epuckd::frame::CameraImage::rgb565_to_rgb888((px >> 8) as u8, px as u8))
+            .collect();
+        assert_eq!(f.image.unwrap().rgb, wire, "cycle {k}");
+        s.actuate(decide(f.proximity)).await.unwrap();
+        tokio::time::sleep(CONTROL_PERIOD).await;
+    }
+    s.close().await.unwrap();
+}

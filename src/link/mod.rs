@@ -116,6 +116,30 @@ impl Transport {
     pub fn tcp(addr: impl Into<String>) -> Transport {
         Transport::Tcp { addr: addr.into() }
     }
+
+    /// Parse an address string: `tcp:HOST:PORT` (WiFi), `serial:PATH` or a plain path
+    /// (`/dev/rfcomm0`, a pty symlink). Returns the transport and the protocol it usually
+    /// carries (WiFi on TCP, sercom on serial).
+    pub fn parse(s: &str) -> Result<(Transport, crate::proto::Protocol), LinkError> {
+        use crate::proto::Protocol;
+        if let Some(a) = s.strip_prefix("tcp:") {
+            if a.rsplit_once(':')
+                .is_none_or(|(h, p)| h.is_empty() || p.parse::<u16>().is_err())
+            {
+                return Err(LinkError::Config(format!(
+                    "robot address {s:?}: expected tcp:HOST:PORT, e.g. tcp:192.168.1.10:1000"
+                )));
+            }
+            return Ok((Transport::tcp(a), Protocol::Wifi));
+        }
+        let path = s.strip_prefix("serial:").unwrap_or(s);
+        if path.is_empty() {
+            return Err(LinkError::Config(format!(
+                "robot address {s:?}: expected a serial device path or tcp:HOST:PORT"
+            )));
+        }
+        Ok((Transport::serial(path), Protocol::Sercom))
+    }
 }
 
 impl Connector for Transport {
@@ -236,8 +260,12 @@ impl LinkConfig {
         if !(self.camera_fov_rad > 0.0
             && self.camera_fov_rad <= crate::proto::camera::SENSOR_FOV_RAD)
         {
-            return bad("camera_fov_rad", self.camera_fov_rad.to_string())
-                .map_err(|e| e.append("must be in (0, 0.84]"));
+            return bad("camera_fov_rad", self.camera_fov_rad.to_string()).map_err(|e| {
+                e.append(&format!(
+                    "must be in (0, {:.3}], the camera's field of view",
+                    crate::proto::camera::SENSOR_FOV_RAD
+                ))
+            });
         }
         Ok(())
     }
@@ -319,6 +347,26 @@ impl LinkError {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn transport_from_address_strings() {
+        use crate::proto::Protocol;
+        let (t, p) = Transport::parse("tcp:127.0.0.1:1000").unwrap();
+        assert_eq!(
+            (t.describe(), p),
+            ("tcp:127.0.0.1:1000".to_string(), Protocol::Wifi)
+        );
+        let (t, p) = Transport::parse("/dev/rfcomm0").unwrap();
+        assert_eq!(
+            (t.describe(), p),
+            ("/dev/rfcomm0".to_string(), Protocol::Sercom)
+        );
+        let (t, _) = Transport::parse("serial:/tmp/epuck").unwrap();
+        assert_eq!(t.describe(), "/tmp/epuck");
+        let e = Transport::parse("tcp:nohost").unwrap_err();
+        assert!(e.to_string().contains("tcp:HOST:PORT"), "{e}");
+        assert!(Transport::parse("").is_err());
+    }
 
     #[test]
     fn config_defaults_and_errors() {

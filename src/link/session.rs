@@ -921,7 +921,7 @@ mod tests {
             }
         );
         let p = camera_plan(RobotModel::Epuck2, Protocol::Sercom, &cfg).unwrap();
-        assert_eq!((p.geometry.width, p.geometry.zoom), (57, 4));
+        assert_eq!((p.geometry.width, p.geometry.zoom), (56, 4));
         let big = LinkConfig {
             camera_width: 60,
             camera_height: 40,

@@ -6,9 +6,12 @@ use crate::frame::CameraImage;
 pub const SENSOR_WIDTH: u16 = 640;
 /// Height of the camera's pixel array.
 pub const SENSOR_HEIGHT: u16 = 480;
-/// Horizontal field of view of the whole 640-pixel array, in radians (Webots' `E-puck.proto`
-/// value, 0.84 rad; UNCONFIRMED against a lens datasheet, §4.2).
-pub const SENSOR_FOV_RAD: f32 = 0.84;
+/// Horizontal field of view of the whole 640-pixel array, in radians: 0.3 × 640 / 225
+/// ≈ 0.853, chosen so that the paper's grid, `J,1,15,3,15` (225 sensor columns), spans
+/// exactly the paper's 0.3 rad, and the direct simulator path and the wire path see the same
+/// picture. Webots' `E-puck.proto` says 0.84 rad (1.6 % less); neither is checked against a
+/// lens datasheet (epuck-protocols.md §4.2, UNCONFIRMED).
+pub const SENSOR_FOV_RAD: f32 = 0.3 * 640.0 / 225.0;
 
 /// Camera mode byte: greyscale, one byte per pixel.
 pub const MODE_GREY: u8 = 0;
@@ -44,7 +47,7 @@ impl CameraGeometry {
     }
 
     /// Horizontal field of view covered by this setting, in radians (linear in the sensor
-    /// columns read: `width * zoom / 640 * 0.84`).
+    /// columns read: `width * zoom / 640 * SENSOR_FOV_RAD`).
     pub fn fov_rad(&self) -> f32 {
         f32::from(self.width) * f32::from(self.zoom) / f32::from(SENSOR_WIDTH) * SENSOR_FOV_RAD
     }
@@ -150,7 +153,7 @@ mod tests {
             zoom: 15,
         };
         assert_eq!(g.pixel_bytes(), 90);
-        assert!((g.fov_rad() - 0.295).abs() < 0.001);
+        assert!((g.fov_rad() - 0.3).abs() < 1e-6);
     }
 
     #[test]
@@ -165,7 +168,7 @@ mod tests {
 
     #[test]
     fn crop_takes_the_centre() {
-        // 160x120, column index as red: a 0.3 rad crop out of 0.84 rad is ~57 columns.
+        // 160x120, column index as red: a 0.3 rad crop out of 0.853 rad is 56.25 columns.
         let img = CameraImage {
             width: 160,
             height: 120,
