@@ -149,8 +149,9 @@ impl SercomFirmware {
         [s[0] as i16, s[1] as i16]
     }
 
-    /// The e-puck2 "all sensors" block for the current body state.
-    pub fn all_sensors<B: Body>(model: RobotModel, body: &mut B) -> AllSensors {
+    /// The e-puck2 "all sensors" block for the current body state (`_model` is kept for
+    /// model-specific extras).
+    pub fn all_sensors<B: Body>(_model: RobotModel, body: &mut B) -> AllSensors {
         let mut s = AllSensors {
             proximity: body.proximity(),
             ambient: body.ambient(),
@@ -164,10 +165,8 @@ impl SercomFirmware {
         e.tof_mm = 2000;
         e.battery_raw = 3400;
         e.sd_state = 1;
-        e.selector = match model {
-            RobotModel::Epuck1 => 3,
-            RobotModel::Epuck2 => 3,
-        };
+        // Selector 3, the asercom position (the virtual robot reports it for WiFi too).
+        e.selector = 3;
         s
     }
 
