@@ -116,10 +116,7 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
         Listen::Tcp(_) => Protocol::Wifi,
     });
     if protocol == Protocol::Wifi && args.robot != RobotModel::Epuck2 {
-        bail!(
-            "--robot {:?} does not speak the WiFi protocol: use --robot epuck2",
-            args.robot
-        );
+        bail!("--robot epuck1 does not speak the WiFi protocol: use --robot epuck2");
     }
     let imp = impairment(&args)?;
     let rt = tokio::runtime::Builder::new_multi_thread()
@@ -179,9 +176,12 @@ async fn run<B: Body + Send>(
             }
         }
     };
+    let mut term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())
+        .context("cannot watch SIGTERM")?;
     let r = tokio::select! {
         r = served => r,
         _ = tokio::signal::ctrl_c() => Ok(()),
+        _ = term.recv() => Ok(()),
     };
     if let Listen::Pty(path) = &listen {
         let _ = std::fs::remove_file(path);
