@@ -88,7 +88,7 @@ fn resume_after_a_kill_equals_an_uninterrupted_run() {
         &["--populations", "3", "--size", "3", "--resume"],
     );
     assert_ne!(c, 0);
-    assert!(t.contains("params"), "{t}");
+    assert!(t.contains("populations = 2 (this run: 3)"), "{t}");
 }
 
 #[test]
@@ -230,4 +230,27 @@ fn resume_after_a_real_sigkill() {
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(read(d, "killed.json"), read(d, "straight.json"));
+}
+
+#[test]
+fn resume_in_another_world_is_refused_naming_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (c, t) = evolve(d, "w.json", &[&GA[..], &["--halt-after", "1"]].concat());
+    assert_eq!(c, 3, "{t}");
+    let (c, t) = evolve(
+        d,
+        "w.json",
+        &[&GA[..], &["--world", "world2", "--resume"]].concat(),
+    );
+    assert_ne!(c, 0);
+    assert!(
+        t.contains("world = \"world1\" (this run: \"world2\")"),
+        "{t}"
+    );
+    assert!(
+        t.contains("rule = \"world1\" (this run: \"world2\")"),
+        "{t}"
+    );
+    assert_eq!(t.lines().count(), 1, "{t}");
 }

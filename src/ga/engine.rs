@@ -182,6 +182,33 @@ pub struct Ga<'a, P> {
     params: GaParams,
 }
 
+/// Collect `path = a (this run: b)` for every leaf where two JSON values differ.
+fn json_diff(path: &str, a: &serde_json::Value, b: &serde_json::Value, out: &mut Vec<String>) {
+    match (a.as_object(), b.as_object()) {
+        (Some(x), Some(y)) => {
+            let mut keys: Vec<&String> = x.keys().chain(y.keys()).collect();
+            keys.sort();
+            keys.dedup();
+            for k in keys {
+                let p = if path.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{path}.{k}")
+                };
+                let null = serde_json::Value::Null;
+                json_diff(
+                    &p,
+                    x.get(k).unwrap_or(&null),
+                    y.get(k).unwrap_or(&null),
+                    out,
+                );
+            }
+        }
+        _ if a != b => out.push(format!("{path} = {a} (this run: {b})")),
+        _ => {}
+    }
+}
+
 fn rng_for(seed: u64, path: &[u64]) -> ChaCha8Rng {
     ChaCha8Rng::seed_from_u64(derive_seed(seed, path))
 }
@@ -228,34 +255,24 @@ impl<'a, P: Problem> Ga<'a, P> {
         }
     }
 
-    /// Check that a loaded checkpoint belongs to this GA and problem.
+    /// Check that a loaded checkpoint belongs to this GA and problem. The error names every
+    /// differing setting, `path = checkpoint value (this run: value)`.
     pub fn check_resumable(&self, state: &Checkpoint<P::Genome>) -> Result<(), GaError> {
-        let mismatch = |what: &str, have: String, want: String| GaError::Checkpoint {
-            path: "(resume)".into(),
-            why: format!("{what} in the checkpoint is {have} but this run has {want}"),
-        };
-        let (a, b) = (&state.params, &self.params);
-        if a.populations != b.populations
-            || a.size != b.size
-            || a.seed != b.seed
-            || a.rule != b.rule
-            || a.knobs != b.knobs
-        {
-            return Err(mismatch(
-                "params",
-                serde_json::to_string(a).unwrap_or_default(),
-                serde_json::to_string(b).unwrap_or_default(),
-            ));
+        let mut have = state.params.clone();
+        // The generation cap may change on resume; everything else must match.
+        have.max_generations = self.params.max_generations;
+        let mut diffs = Vec::new();
+        let as_json = |p: &GaParams| serde_json::to_value(p).unwrap_or_default();
+        json_diff("", &as_json(&have), &as_json(&self.params), &mut diffs);
+        json_diff("", &state.problem, &self.problem.describe(), &mut diffs);
+        if diffs.is_empty() {
+            Ok(())
+        } else {
+            Err(GaError::Checkpoint {
+                path: "(resume)".into(),
+                why: format!("was made with other settings: {}", diffs.join("; ")),
+            })
         }
-        let want = self.problem.describe();
-        if state.problem != want {
-            return Err(mismatch(
-                "problem",
-                state.problem.to_string(),
-                want.to_string(),
-            ));
-        }
-        Ok(())
     }
 
     /// Evaluate every individual of the state's generation, in parallel; the order of the
@@ -634,7 +651,11 @@ mod tests {
         let mut st = ga.start();
         st.params.seed = 7;
         let e = ga.check_resumable(&st).unwrap_err().to_string();
-        assert!(e.contains("params"), "{e}");
+        assert!(e.contains("seed = 7 (this run: 42)"), "{e}");
+        // A different generation cap is allowed.
+        let mut st = ga.start();
+        st.params.max_generations = Some(99);
+        ga.check_resumable(&st).unwrap();
     }
 
     #[test]
