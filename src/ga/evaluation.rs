@@ -39,9 +39,10 @@ pub enum CollisionCount {
 }
 
 /// The camera the controller reads (§3: 15 × 3 pixels over 0.3 rad). The default field of
-/// view is what an e-puck1 actually delivers for that request — `J,1,15,3,15`, 15 × 15
-/// sensor columns of 640 over 0.84 rad = 0.2953 rad — so that the direct path, the
-/// through-link path and a real robot see the same image.
+/// view is computed from the geometry an e-puck1 is set to for that request, `J,1,15,3,15`
+/// (15 × 15 of the 640 sensor columns, [`CameraGeometry::fov_rad`], 0.3 rad with the
+/// link's lens model), so that the direct path, the through-link path and a real robot see
+/// the same image.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct CameraSpec {
