@@ -78,7 +78,7 @@ pub struct Args {
     #[arg(long, value_enum, default_value = "table2")]
     pub limits: Limits,
     /// Stopping criteria (default: stl with --limits stl, else Table 3 of the world:
-    /// world2 for world2, world1 otherwise).
+    /// world2 for world2 or a file named world2.toml, world1 otherwise).
     #[arg(long, value_enum)]
     pub rule: Option<Rule>,
     /// TOML file with `[ga]` (GA knobs) and `[eval]` (perception, RL, sim, camera) sections.
@@ -132,6 +132,14 @@ fn load_config(path: Option<&Path>) -> anyhow::Result<EvolveConfig> {
     let cfg: EvolveConfig = toml::from_str(&text)
         .map_err(|e| anyhow::anyhow!("config {}: {}", path.display(), e.message()))?;
     Ok(cfg)
+}
+
+/// `world2` for `world2` and for `…/world2.toml`.
+fn world_stem(world: &str) -> &str {
+    Path::new(world)
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or(world)
 }
 
 fn default_checkpoint(out: &Path) -> PathBuf {
@@ -241,7 +249,7 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
         Some(Rule::World2) => StoppingRule::World2,
         Some(Rule::Stl) => StoppingRule::Stl,
         None if limits == LimitsKind::Stl => StoppingRule::Stl,
-        None if args.world == "world2" => StoppingRule::World2,
+        None if world_stem(&args.world) == "world2" => StoppingRule::World2,
         None => StoppingRule::World1,
     };
     let world = epuck_sim::World::load(&args.world)
