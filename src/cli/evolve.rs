@@ -159,7 +159,7 @@ pub fn seeds_file(
         .iter()
         .map(|e| SeedSet {
             t: e.task_time,
-            c: e.outcome.collisions,
+            c: e.collisions.round() as u32,
             antibodies: (0..scheme.count())
                 .map(|j| {
                     e.genome
@@ -257,6 +257,7 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
     let mut eval = cfg_file.eval.clone();
     eval.ltl.perception.antigens = scheme;
     let knobs = cfg_file.ga.clone();
+    let knobs_runs = knobs.runs;
     let params = GaParams {
         populations,
         size,
@@ -367,7 +368,8 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
         );
     }
     let sim_s: f64 = result.history.iter().map(|r| r.sim_s).sum();
-    let evaluations = u64::from(result.generations) * (populations * size) as u64;
+    let evaluations =
+        u64::from(result.generations) * (populations * size) as u64 * u64::from(knobs_runs);
     println!("evaluations={evaluations} sim_s={sim_s:.0}");
     println!("wall_s={wall:.2}");
     println!("rtf={:.0}", sim_s / wall.max(1e-9));

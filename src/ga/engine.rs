@@ -17,7 +17,7 @@ use serde::{Deserialize, Serialize};
 
 use super::checkpoint::{CHECKPOINT_FORMAT, Checkpoint};
 use super::diversity::{SIGMA_S, SIGMA_U, diversity};
-use super::fitness::{RunOutcome, relative_fitness, solution_quality};
+use super::fitness::{RunOutcome, absolute_fitness, relative_fitness, solution_quality};
 use super::selection::roulette_pair;
 use super::stopping::{self, Assessed, StopReason, StoppingRule};
 use super::{GaError, GaKnobs, derive_seed};
@@ -115,12 +115,16 @@ impl GaParams {
 pub struct Evaluated<G> {
     /// The genome at the end of its evaluation run.
     pub genome: G,
-    /// The supervisor's report.
+    /// The supervisor's report of the (last) run.
     pub outcome: RunOutcome,
-    /// `^L T` with the failure penalty applied.
+    /// `^L T` with the failure penalty applied (the mean over `knobs.runs` runs).
     pub task_time: f64,
-    /// Absolute fitness `^L f` (eq 2).
+    /// `^L C` (the mean over `knobs.runs` runs).
+    pub collisions: f64,
+    /// Absolute fitness `^L f` (eq 2) of those means.
     pub fitness: f64,
+    /// Simulated seconds of all its runs.
+    pub sim_s: f64,
 }
 
 /// What one generation looked like.
@@ -289,21 +293,47 @@ impl<'a, P: Problem> Ga<'a, P> {
         let results: Vec<Result<Evaluated<P::Genome>, GaError>> = jobs
             .par_iter()
             .map(|&(pop, i)| {
-                let rng = rng_for(p.seed, &[STREAM_EVAL, u64::from(g), pop as u64, i as u64]);
-                let (genome, outcome) = self
-                    .problem
-                    .evaluate(&state.populations[pop][i], rng)
-                    .map_err(|why| GaError::Evaluation {
-                        generation: g,
-                        population: pop,
-                        individual: i,
-                        why,
-                    })?;
+                // `runs` evaluation runs, the genome carried from one to the next; run 0's
+                // RNG path is the same with or without repeats.
+                let mut genome = state.populations[pop][i].clone();
+                let (mut t_sum, mut c_sum, mut sim_s) = (0.0, 0.0, 0.0);
+                let mut last = None;
+                for r in 0..p.knobs.runs {
+                    let base = [STREAM_EVAL, u64::from(g), pop as u64, i as u64];
+                    let rng = if r == 0 {
+                        rng_for(p.seed, &base)
+                    } else {
+                        rng_for(p.seed, &[base[0], base[1], base[2], base[3], u64::from(r)])
+                    };
+                    let (next, outcome) =
+                        self.problem
+                            .evaluate(&genome, rng)
+                            .map_err(|why| GaError::Evaluation {
+                                generation: g,
+                                population: pop,
+                                individual: i,
+                                why,
+                            })?;
+                    genome = next;
+                    t_sum += outcome.task_time(&p.knobs);
+                    c_sum += f64::from(outcome.collisions);
+                    sim_s += outcome.time_s;
+                    last = Some(outcome);
+                }
+                let outcome = last.ok_or(GaError::BadParam {
+                    field: "runs",
+                    value: "0".into(),
+                    why: "must be ≥ 1",
+                })?;
+                let n = f64::from(p.knobs.runs);
+                let (task_time, collisions) = (t_sum / n, c_sum / n);
                 Ok(Evaluated {
                     genome,
-                    task_time: outcome.task_time(&p.knobs),
-                    fitness: outcome.absolute_fitness(&p.knobs),
                     outcome,
+                    task_time,
+                    collisions,
+                    fitness: absolute_fitness(task_time, collisions, p.knobs.rho),
+                    sim_s,
                 })
             })
             .collect();
@@ -342,7 +372,7 @@ impl<'a, P: Problem> Ga<'a, P> {
         let assessed = stopping::assess(
             &chosen
                 .iter()
-                .map(|e| (e.task_time, f64::from(e.outcome.collisions)))
+                .map(|e| (e.task_time, e.collisions))
                 .collect::<Vec<_>>(),
             k.rho,
         );
@@ -352,14 +382,14 @@ impl<'a, P: Problem> Ga<'a, P> {
             .min_by(|a, b| a.fitness.total_cmp(&b.fitness))
             .map(|e| Assessed {
                 t: e.task_time,
-                c: f64::from(e.outcome.collisions),
+                c: e.collisions,
                 f: e.fitness,
             })
             .unwrap_or(assessed);
         let n_all = (p.populations * p.size) as f64;
         let mean_f = all.clone().map(|e| e.fitness).sum::<f64>() / n_all;
         let finished = all.clone().filter(|e| e.outcome.finished).count();
-        let sim_s = all.map(|e| e.outcome.time_s).sum::<f64>();
+        let sim_s = all.map(|e| e.sim_s).sum::<f64>();
         let traits: Vec<Vec<(Option<u8>, Option<u16>)>> = chosen
             .iter()
             .map(|e| self.problem.type_and_speed(&e.genome))
@@ -602,11 +632,7 @@ mod tests {
             };
             assert_eq!(picked.len(), 5);
             let t = picked.iter().map(|e| e.task_time).sum::<f64>() / 5.0;
-            let c = picked
-                .iter()
-                .map(|e| f64::from(e.outcome.collisions))
-                .sum::<f64>()
-                / 5.0;
+            let c = picked.iter().map(|e| e.collisions).sum::<f64>() / 5.0;
             assert!(
                 (rec.assessed.t - t).abs() < 1e-9,
                 "{pops}: {} vs {t}",
@@ -621,6 +647,43 @@ mod tests {
                 .fold(f64::INFINITY, f64::min);
             assert_eq!(rec.best.f, best);
         }
+    }
+
+    #[test]
+    fn several_runs_per_robot_are_averaged() {
+        let mut p = params(2, 3);
+        p.knobs.runs = 3;
+        let ga = Ga::new(&Toy, p.clone()).unwrap();
+        let s0 = ga.start();
+        let ev = ga.evaluate_all(&s0).unwrap();
+        let e = &ev[1][2];
+        let base = [STREAM_EVAL, 0, 1, 2];
+        let mut genome = s0.populations[1][2].clone();
+        let (mut t, mut c, mut sim) = (0.0, 0.0, 0.0);
+        for r in 0..3u64 {
+            let rng = if r == 0 {
+                rng_for(p.seed, &base)
+            } else {
+                rng_for(p.seed, &[base[0], base[1], base[2], base[3], r])
+            };
+            let (g2, o) = Toy.evaluate(&genome, rng).unwrap();
+            genome = g2;
+            t += o.task_time(&p.knobs);
+            c += f64::from(o.collisions);
+            sim += o.time_s;
+        }
+        assert!((e.task_time - t / 3.0).abs() < 1e-9);
+        assert!((e.collisions - c / 3.0).abs() < 1e-9);
+        assert!((e.fitness - (t + c) / 3.0).abs() < 1e-9);
+        assert!((e.sim_s - sim).abs() < 1e-9);
+        // Run 0 is the single-run evaluation.
+        p.knobs.runs = 1;
+        let ga1 = Ga::new(&Toy, p).unwrap();
+        let one = ga1.evaluate_all(&ga1.start()).unwrap();
+        let (_, o) = Toy
+            .evaluate(&s0.populations[1][2], rng_for(42, &base))
+            .unwrap();
+        assert_eq!(one[1][2].outcome, o);
     }
 
     #[test]

@@ -126,6 +126,10 @@ pub struct GaKnobs {
     /// How many of a single population's fittest are assessed for convergence and saved
     /// (§4.2: 5).
     pub assessed: usize,
+    /// Evaluation runs per robot and generation; T and C are their means (the paper: 1).
+    /// More runs average out the noise of single runs; the genome is carried from run to
+    /// run and E is reset at the start of each.
+    pub runs: u32,
 }
 
 impl Default for GaKnobs {
@@ -144,6 +148,7 @@ impl Default for GaKnobs {
             tolerance: Tolerance::Relative,
             elitism: false,
             assessed: 5,
+            runs: 1,
         }
     }
 }
@@ -195,6 +200,9 @@ impl GaKnobs {
         }
         if self.assessed == 0 {
             return bad("assessed", 0.0, "must be ≥ 1");
+        }
+        if self.runs == 0 {
+            return bad("runs", 0.0, "must be ≥ 1");
         }
         Ok(())
     }
