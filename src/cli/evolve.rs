@@ -78,7 +78,7 @@ pub struct Args {
     #[arg(long, value_enum, default_value = "table2")]
     pub limits: Limits,
     /// Stopping criteria (default: stl with --limits stl, else Table 3 of the world:
-    /// world2 for world2, world1 otherwise).
+    /// world2 for world2 or a file named world2.toml, world1 otherwise).
     #[arg(long, value_enum)]
     pub rule: Option<Rule>,
     /// TOML file with `[ga]` (GA knobs) and `[eval]` (perception, RL, sim, camera) sections.
@@ -134,6 +134,14 @@ fn load_config(path: Option<&Path>) -> anyhow::Result<EvolveConfig> {
     Ok(cfg)
 }
 
+/// `world2` for `world2` and for `…/world2.toml`.
+fn world_stem(world: &str) -> &str {
+    Path::new(world)
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or(world)
+}
+
 fn default_checkpoint(out: &Path) -> PathBuf {
     let mut s = out.as_os_str().to_owned();
     s.push(".checkpoint.json");
@@ -151,7 +159,7 @@ pub fn seeds_file(
         .iter()
         .map(|e| SeedSet {
             t: e.task_time,
-            c: e.outcome.collisions,
+            c: e.collisions.round() as u32,
             antibodies: (0..scheme.count())
                 .map(|j| {
                     e.genome
@@ -241,7 +249,7 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
         Some(Rule::World2) => StoppingRule::World2,
         Some(Rule::Stl) => StoppingRule::Stl,
         None if limits == LimitsKind::Stl => StoppingRule::Stl,
-        None if args.world == "world2" => StoppingRule::World2,
+        None if world_stem(&args.world) == "world2" => StoppingRule::World2,
         None => StoppingRule::World1,
     };
     let world = epuck_sim::World::load(&args.world)
@@ -249,6 +257,7 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
     let mut eval = cfg_file.eval.clone();
     eval.ltl.perception.antigens = scheme;
     let knobs = cfg_file.ga.clone();
+    let knobs_runs = knobs.runs;
     let params = GaParams {
         populations,
         size,
@@ -359,7 +368,8 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
         );
     }
     let sim_s: f64 = result.history.iter().map(|r| r.sim_s).sum();
-    let evaluations = u64::from(result.generations) * (populations * size) as u64;
+    let evaluations =
+        u64::from(result.generations) * (populations * size) as u64 * u64::from(knobs_runs);
     println!("evaluations={evaluations} sim_s={sim_s:.0}");
     println!("wall_s={wall:.2}");
     println!("rtf={:.0}", sim_s / wall.max(1e-9));
