@@ -183,6 +183,11 @@ where
     }
 }
 
+/// Seconds, rounded to the microsecond (so `7.488` prints as `7.488`).
+fn secs_us(d: Duration) -> f64 {
+    d.as_micros() as f64 / 1e6
+}
+
 /// The daemon: a controller, a robot link and the bookkeeping around them.
 pub struct Daemon<P, R> {
     settings: LoopSettings,
@@ -307,7 +312,7 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
                 kind: "cycle",
                 run: tracker.run(),
                 cycle,
-                t: elapsed.as_secs_f64(),
+                t: secs_us(elapsed),
                 antigen: step.antigen,
                 alpha: step.alpha,
                 beta: step.beta,

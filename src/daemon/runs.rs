@@ -207,7 +207,7 @@ impl RunTracker {
 
     /// The summary of the run so far, ended with `outcome`.
     pub fn summary(&self, outcome: Outcome) -> RunSummary {
-        let t_s = self.elapsed.as_secs_f64();
+        let t_s = self.elapsed.as_micros() as f64 / 1e6;
         RunSummary {
             run: self.run,
             t_s,
