@@ -29,6 +29,7 @@ fn settings(runs: u32, state_path: Option<PathBuf>) -> LoopSettings {
         system: SystemKind::Sie,
         state_path,
         record_timing: false,
+        wheel_origin: None,
     }
 }
 

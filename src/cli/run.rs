@@ -253,7 +253,10 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
         rt.start_paused(true);
     }
     let rt = rt.build().context("starting the tokio runtime")?;
-    rt.block_on(epuckd_run(resolved))
+    // The timer driver started just now: the loop puts its ticks on the driver's 64 ms
+    // wheel boundaries from here (one wake-up per cycle instead of two).
+    let origin = (pace != Pace::Fast).then(tokio::time::Instant::now);
+    rt.block_on(epuckd_run(resolved, origin))
 }
 
 fn init_logging() {
@@ -272,7 +275,10 @@ fn init_logging() {
     };
 }
 
-async fn epuckd_run(resolved: Resolved) -> anyhow::Result<ExitCode> {
+async fn epuckd_run(
+    resolved: Resolved,
+    wheel_origin: Option<tokio::time::Instant>,
+) -> anyhow::Result<ExitCode> {
     let Resolved { file, config } = resolved;
     if let Some(f) = &file {
         tracing::debug!("config {}", f.display());
@@ -288,6 +294,7 @@ async fn epuckd_run(resolved: Resolved) -> anyhow::Result<ExitCode> {
     let opts = LaunchOptions {
         notifier: Notifier::from_env(),
         out,
+        wheel_origin,
         ..LaunchOptions::default()
     };
     // Library errors carry their cause in one line already: print them as they are.

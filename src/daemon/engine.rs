@@ -90,6 +90,34 @@ pub struct LoopSettings {
     pub state_path: Option<PathBuf>,
     /// Record every cycle's timing in [`Report::timing`] (the loop bench).
     pub record_timing: bool,
+    /// The instant the runtime's timer driver started (taken right after building the
+    /// runtime), to put the ticks on tokio's 64 ms timer-wheel boundaries; `None`: no
+    /// alignment. See [`aligned_start`].
+    pub wheel_origin: Option<Instant>,
+}
+
+/// Granularity of the second level of tokio's timer wheel (64 slots of 1 ms).
+const WHEEL_LEVEL1: Duration = Duration::from_millis(64);
+
+/// The first tick at or after `now` that falls exactly on a 64 ms boundary of tokio's timer
+/// wheel (counted from `origin`, the driver's start), when `period` is a multiple of 64 ms
+/// (192 ms is 3 × 64).
+///
+/// A timer more than 64 ms away sits in the wheel's second level; the driver wakes at the
+/// start of its 64 ms slot and then again at the deadline. A deadline *on* the slot start
+/// fires at the first wake-up: one sleep per cycle instead of two. Deadlines are rounded up
+/// to the next millisecond, hence the half-millisecond margin.
+pub fn aligned_start(origin: Instant, now: Instant, period: Duration) -> Instant {
+    if period.is_zero() || !period.as_micros().is_multiple_of(WHEEL_LEVEL1.as_micros()) {
+        return now;
+    }
+    let since = now.saturating_duration_since(origin);
+    let slots = since.as_micros().div_ceil(WHEEL_LEVEL1.as_micros()) as u32;
+    let mut start = origin + WHEEL_LEVEL1 * slots - Duration::from_micros(500);
+    if start < now {
+        start += WHEEL_LEVEL1;
+    }
+    start
 }
 
 /// When one cycle ran, for the loop bench.
@@ -333,7 +361,8 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
         Ok(outcome)
     }
 
-    /// [`Self::cycle`], with the watchdog petted while an exchange waits on its deadlines.
+    /// [`Self::cycle`], with the watchdog petted while an exchange waits on its deadlines
+    /// (`watchdog` is one long-lived interval, so that a cycle registers no timer of its own).
     /// Signals wait in the channel until the cycle is complete: an exchange is never cut in
     /// half.
     async fn cycle_with_watchdog(
@@ -341,6 +370,7 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
         tracker: &mut RunTracker,
         tick: Instant,
         run_start: Instant,
+        watchdog: &mut tokio::time::Interval,
     ) -> Result<Option<Outcome>, LinkFault> {
         let wd = self.notifier.clone();
         let cycle = self.cycle(tracker, tick, run_start);
@@ -349,7 +379,7 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
             tokio::select! {
                 biased;
                 r = &mut cycle => return r,
-                () = tokio::time::sleep(Duration::from_secs(1)) => wd.watchdog(),
+                _ = watchdog.tick() => wd.watchdog(),
             }
         }
     }
@@ -474,7 +504,16 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
         &mut self,
         control: &mut mpsc::UnboundedReceiver<Control>,
     ) -> Result<Report, DaemonError> {
-        let mut interval = tokio::time::interval(self.settings.tick);
+        let tick_len = self.settings.tick;
+        let origin = self.settings.wheel_origin;
+        let next_start = move || match origin {
+            Some(o) => aligned_start(o, Instant::now(), tick_len),
+            None => Instant::now(),
+        };
+        let mut interval = tokio::time::interval_at(next_start(), tick_len);
+        // Five ticks: on the same wheel boundaries as the loop (wakes up with it).
+        let mut watchdog = tokio::time::interval_at(next_start() + tick_len * 5, tick_len * 5);
+        watchdog.set_missed_tick_behavior(MissedTickBehavior::Delay);
         interval.set_missed_tick_behavior(match self.settings.missed_tick {
             MissedTick::Skip => MissedTickBehavior::Skip,
             MissedTick::Delay => MissedTickBehavior::Delay,
@@ -482,7 +521,6 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
         let (mut tracker, mut run_start) = self.start_run();
         let mut phase = Phase::Running;
         self.notifier.ready("running");
-        let tick_len = self.settings.tick;
 
         'main: loop {
             let tick = tokio::select! {
@@ -502,7 +540,7 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
                         }
                         (tracker, run_start) = self.start_run();
                         phase = Phase::Running;
-                        interval.reset();
+                        interval.reset_at(next_start());
                         continue 'main;
                     }
                     Some(Control::Shutdown) | None => break 'main,
@@ -524,7 +562,7 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
 
             match phase {
                 Phase::Running => match self
-                    .cycle_with_watchdog(&mut tracker, tick, run_start)
+                    .cycle_with_watchdog(&mut tracker, tick, run_start, &mut watchdog)
                     .await
                 {
                     Ok(None) if self.settings.record_timing => {
@@ -564,7 +602,7 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
                         if self.recover(fault, control).await.is_err() {
                             break 'main;
                         }
-                        interval.reset();
+                        interval.reset_at(next_start());
                     }
                 },
                 Phase::Waiting { ref mut out_since } => {
@@ -592,7 +630,7 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
                             if self.recover(fault, control).await.is_err() {
                                 break 'main;
                             }
-                            interval.reset();
+                            interval.reset_at(next_start());
                         }
                     }
                 }
@@ -759,6 +797,7 @@ mod tests {
             system: SystemKind::Sie,
             state_path,
             record_timing: false,
+            wheel_origin: None,
         }
     }
 
@@ -991,5 +1030,18 @@ mod tests {
         )
         .await;
         assert!(none.is_none());
+    }
+
+    #[tokio::test(start_paused = true)]
+    async fn ticks_are_put_on_the_timer_wheel_boundaries() {
+        let o = Instant::now();
+        let ms = Duration::from_millis;
+        let us = Duration::from_micros;
+        let p = ms(192);
+        assert_eq!(aligned_start(o, o + ms(100), p), o + ms(128) - us(500));
+        assert_eq!(aligned_start(o, o + us(127_600), p), o + ms(192) - us(500));
+        assert_eq!(aligned_start(o, o, p), o + ms(64) - us(500));
+        // Not a multiple of 64 ms (e.g. --speed 10): no alignment.
+        assert_eq!(aligned_start(o, o + ms(100), ms(100)), o + ms(100));
     }
 }

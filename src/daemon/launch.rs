@@ -44,6 +44,8 @@ pub struct LaunchOptions {
     pub link: LinkConfig,
     /// Sim only: wrap the robot's end of each loopback stream.
     pub sim_wrap: Option<StreamWrap>,
+    /// When the runtime's timer driver started (see [`LoopSettings::wheel_origin`]).
+    pub wheel_origin: Option<tokio::time::Instant>,
 }
 
 impl Default for LaunchOptions {
@@ -54,6 +56,7 @@ impl Default for LaunchOptions {
             record_timing: false,
             link: LinkConfig::default(),
             sim_wrap: None,
+            wheel_origin: None,
         }
     }
 }
@@ -121,14 +124,24 @@ pub struct Finished {
 }
 
 /// The loop settings for a `[daemon]` section at `pace`.
-pub fn loop_settings(config: &Config, pace: Pace, record_timing: bool) -> LoopSettings {
+pub fn loop_settings(
+    config: &Config,
+    pace: Pace,
+    record_timing: bool,
+    wheel_origin: Option<tokio::time::Instant>,
+) -> LoopSettings {
     let d = &config.daemon;
     let speed = match pace {
         Pace::Speed(x) => x,
         Pace::Fast => 1.0,
     };
     LoopSettings {
-        tick: d.period().div_f64(speed),
+        // (Exact at real time: 192 ms must stay a multiple of the wheel's 64 ms.)
+        tick: if speed == 1.0 {
+            d.period()
+        } else {
+            d.period().div_f64(speed)
+        },
         missed_tick: d.missed_tick,
         limits: RunLimits {
             max_time: Duration::from_secs_f64(d.max_run_time_s),
@@ -142,6 +155,7 @@ pub fn loop_settings(config: &Config, pace: Pace, record_timing: bool) -> LoopSe
         system: d.system,
         state_path: d.state.clone(),
         record_timing,
+        wheel_origin,
     }
 }
 
@@ -187,7 +201,7 @@ pub async fn run(
         })?,
         None => Telemetry::off(),
     };
-    let settings = loop_settings(config, pace, opts.record_timing);
+    let settings = loop_settings(config, pace, opts.record_timing, opts.wheel_origin);
     let mut link = opts.link.clone();
     link.reconnect_initial_ms = d.reconnect_backoff_min_ms;
     link.reconnect_max_ms = d.reconnect_backoff_max_ms;

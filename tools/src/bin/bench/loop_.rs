@@ -47,12 +47,19 @@ fn percentile(sorted: &[f64], p: f64) -> f64 {
 
 /// CPU per wake-up of a bare 192 ms tokio interval doing nothing: what sleeping and waking
 /// costs on this machine, whatever the loop does.
-fn idle_wakeup_cpu_us(ticks: u32) -> anyhow::Result<f64> {
+fn idle_wakeup_cpu_us(ticks: u32, aligned: bool) -> anyhow::Result<f64> {
     let rt = tokio::runtime::Builder::new_current_thread()
         .enable_all()
         .build()?;
+    let origin = tokio::time::Instant::now();
     Ok(rt.block_on(async {
-        let mut iv = tokio::time::interval(Duration::from_millis(192));
+        let p = Duration::from_millis(192);
+        let start = if aligned {
+            epuckd::daemon::engine::aligned_start(origin, tokio::time::Instant::now(), p)
+        } else {
+            tokio::time::Instant::now()
+        };
+        let mut iv = tokio::time::interval_at(start, p);
         iv.tick().await;
         let c0 = cpu_ns();
         for _ in 0..ticks {
@@ -112,6 +119,7 @@ pub fn run() -> anyhow::Result<()> {
         .enable_all()
         .build()
         .context("tokio runtime")?;
+    let origin = tokio::time::Instant::now();
     let (samples, finished) = rt.block_on(async {
         let (tx, rx) = mpsc::unbounded_channel();
         // CPU is sampled inside the steady state (after start-up, before shutdown).
@@ -131,6 +139,7 @@ pub fn run() -> anyhow::Result<()> {
             LaunchOptions {
                 out: Box::new(std::io::sink()),
                 record_timing: true,
+                wheel_origin: Some(origin),
                 ..LaunchOptions::default()
             },
         )
@@ -172,6 +181,13 @@ pub fn run() -> anyhow::Result<()> {
     );
     println!("loop_rss_mib={:.1}", rss_peak_mib());
     println!("loop_work_us_per_cycle={:.1}", work_us_per_cycle(&cfg)?);
-    println!("loop_idle_wakeup_cpu_us={:.1}", idle_wakeup_cpu_us(26)?);
+    println!(
+        "loop_idle_wakeup_cpu_us={:.1}",
+        idle_wakeup_cpu_us(26, false)?
+    );
+    println!(
+        "loop_idle_wakeup_aligned_cpu_us={:.1}",
+        idle_wakeup_cpu_us(26, true)?
+    );
     Ok(())
 }
