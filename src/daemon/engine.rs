@@ -98,6 +98,8 @@ pub struct LoopSettings {
 
 /// Granularity of the second level of tokio's timer wheel (64 slots of 1 ms).
 const WHEEL_LEVEL1: Duration = Duration::from_millis(64);
+/// How far before a wheel boundary an aligned tick is scheduled.
+const ALIGN_MARGIN: Duration = Duration::from_micros(100);
 
 /// The first tick at or after `now` that falls exactly on a 64 ms boundary of tokio's timer
 /// wheel (counted from `origin`, the driver's start), when `period` is a multiple of 64 ms
@@ -106,14 +108,15 @@ const WHEEL_LEVEL1: Duration = Duration::from_millis(64);
 /// A timer more than 64 ms away sits in the wheel's second level; the driver wakes at the
 /// start of its 64 ms slot and then again at the deadline. A deadline *on* the slot start
 /// fires at the first wake-up: one sleep per cycle instead of two. Deadlines are rounded up
-/// to the next millisecond, hence the half-millisecond margin.
+/// to the next millisecond, hence a 100 µs margin (for the time between the driver's start
+/// and the caller's reading of `origin`).
 pub fn aligned_start(origin: Instant, now: Instant, period: Duration) -> Instant {
     if period.is_zero() || !period.as_micros().is_multiple_of(WHEEL_LEVEL1.as_micros()) {
         return now;
     }
     let since = now.saturating_duration_since(origin);
     let slots = since.as_micros().div_ceil(WHEEL_LEVEL1.as_micros()) as u32;
-    let mut start = origin + WHEEL_LEVEL1 * slots - Duration::from_micros(500);
+    let mut start = origin + WHEEL_LEVEL1 * slots - ALIGN_MARGIN;
     if start < now {
         start += WHEEL_LEVEL1;
     }
@@ -1038,9 +1041,9 @@ mod tests {
         let ms = Duration::from_millis;
         let us = Duration::from_micros;
         let p = ms(192);
-        assert_eq!(aligned_start(o, o + ms(100), p), o + ms(128) - us(500));
-        assert_eq!(aligned_start(o, o + us(127_600), p), o + ms(192) - us(500));
-        assert_eq!(aligned_start(o, o, p), o + ms(64) - us(500));
+        assert_eq!(aligned_start(o, o + ms(100), p), o + ms(128) - us(100));
+        assert_eq!(aligned_start(o, o + us(127_950), p), o + ms(192) - us(100));
+        assert_eq!(aligned_start(o, o, p), o + ms(64) - us(100));
         // Not a multiple of 64 ms (e.g. --speed 10): no alignment.
         assert_eq!(aligned_start(o, o + ms(100), ms(100)), o + ms(100));
     }
