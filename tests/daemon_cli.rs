@@ -233,3 +233,37 @@ fn systemd_notifications() {
     assert!(all.contains("STATUS=run 1 "), "{all}");
     assert!(msgs.last().unwrap().contains("STOPPING=1"), "{all}");
 }
+
+/// `--state` across a restart with the *shipped* seeds (which contain §6.4 STL reverse turns,
+/// S 300–400).
+#[test]
+#[ignore = "core: IdiotypicNetwork::restore checks antibodies against Table 2 only, so the STL \
+            reverse turns (S 300-400 < Table 2's 500) of the shipped seeds are refused on \
+            reload; un-ignore once restore accepts the STL limits"]
+fn state_survives_a_restart_with_the_shipped_seeds() {
+    let dir = tempfile::tempdir().unwrap();
+    let state = dir.path().join("state.json");
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let args = [
+        "--transport",
+        "sim",
+        "--fast",
+        "--runs",
+        "1",
+        "--state",
+        state.to_str().unwrap(),
+    ];
+    let first = epuckd(root, &args);
+    assert!(
+        first.status.success(),
+        "{}",
+        String::from_utf8_lossy(&first.stderr)
+    );
+    let second = epuckd(root, &args);
+    assert!(
+        second.status.success(),
+        "{}",
+        String::from_utf8_lossy(&second.stderr)
+    );
+    assert!(String::from_utf8_lossy(&second.stdout).starts_with("run 2 "));
+}
