@@ -525,14 +525,17 @@ impl IdiotypicNetwork {
         if snap.antibodies.iter().any(|r| r.len() != y) {
             return bad(format!("antibodies: expected {v} × {y} antibodies"));
         }
-        // Table 2 bounds every limit set (seeded antibodies obey their file's limits, new
-        // random ones `snap.limits`)
-        let limits = AntibodyLimits::table2();
+        // Seeded antibodies obey their seeds file's limits (Table 2, or the §6.4 STL limits,
+        // whose reverse-turn speeds 300..400 lie below Table 2's 500), new random ones
+        // `snap.limits`: an antibody is valid when it fits either set.
+        let (table2, stl) = (AntibodyLimits::table2(), AntibodyLimits::stl());
         for (i, row) in snap.antibodies.iter().enumerate() {
             for (j, a) in row.iter().enumerate() {
-                a.validate(&limits).map_err(|e| {
-                    AisError::State(format!("antibodies[{i}][{j}].{}: {e}", e.attr()))
-                })?;
+                a.validate(&table2)
+                    .or_else(|_| a.validate(&stl))
+                    .map_err(|e| {
+                        AisError::State(format!("antibodies[{i}][{j}].{}: {e}", e.attr()))
+                    })?;
             }
         }
         let p = rows_ok("paratope", &snap.paratope)?;

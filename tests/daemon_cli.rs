@@ -237,9 +237,6 @@ fn systemd_notifications() {
 /// `--state` across a restart with the *shipped* seeds (which contain §6.4 STL reverse turns,
 /// S 300–400).
 #[test]
-#[ignore = "core: IdiotypicNetwork::restore checks antibodies against Table 2 only, so the STL \
-            reverse turns (S 300-400 < Table 2's 500) of the shipped seeds are refused on \
-            reload; un-ignore once restore accepts the STL limits"]
 fn state_survives_a_restart_with_the_shipped_seeds() {
     let dir = tempfile::tempdir().unwrap();
     let state = dir.path().join("state.json");
