@@ -9,6 +9,7 @@
 //!   robot; [`virtual_robot`] is the robot side of every protocol over a simulated body.
 //! * [`ga`] is the long-term learning phase (§4) and [`daemon`] the 192 ms loop (§5).
 
+pub mod atomic;
 pub mod frame;
 
 pub mod ais;

@@ -39,7 +39,6 @@
 //! (`sets[2].antibodies[5].S`) and the offending value. Saving writes a temporary file in the
 //! same directory and renames it over the target.
 
-use std::io::Write;
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
@@ -450,7 +449,7 @@ impl SeedsFile {
         let mut text =
             serde_json::to_string_pretty(self).map_err(|e| werr(std::io::Error::other(e)))?;
         text.push('\n');
-        write_atomically(path, text.as_bytes()).map_err(werr)
+        crate::atomic::write(path, text.as_bytes()).map_err(werr)
     }
 
     /// Serialize to pretty JSON.
@@ -479,20 +478,6 @@ fn strip_position(msg: &str) -> String {
         Some(i) => msg[..i].to_string(),
         None => msg.to_string(),
     }
-}
-
-/// Write `bytes` to `path` atomically: a temporary file in the same directory, synced, then
-/// renamed over `path`.
-pub fn write_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    let mut tmp = tempfile::NamedTempFile::new_in(dir)?;
-    tmp.write_all(bytes)?;
-    tmp.as_file().sync_all()?;
-    tmp.persist(path).map_err(|e| e.error)?;
-    Ok(())
 }
 
 #[cfg(test)]

@@ -1,7 +1,6 @@
 //! `epuckd sim render`: draw a world with a run of the built-in wander / avoid / go-to-blue
 //! controller (trajectory, start, target, collision points) to a PNG file.
 
-use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
@@ -83,16 +82,7 @@ fn render_cmd(a: RenderArgs) -> anyhow::Result<ExitCode> {
         },
     );
     let png = encode_png(&img).context("encoding the PNG")?;
-    let dir = match a.out.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let mut tmp = tempfile::NamedTempFile::new_in(&dir)
-        .with_context(|| format!("{}: creating a temporary file", dir.display()))?;
-    tmp.write_all(&png)
-        .with_context(|| format!("{}: writing", a.out.display()))?;
-    tmp.persist(&a.out)
-        .with_context(|| format!("{}: writing", a.out.display()))?;
+    epuckd::atomic::write(&a.out, &png).with_context(|| format!("{}: writing", a.out.display()))?;
     println!(
         "world={} run={} end={end:?} sim_time_s={:.1} doors_passed={}/{} collisions_ir={} contacts={} out={}",
         world.name,

@@ -2,7 +2,6 @@
 //! controller's snapshot) plus the run counter and totals, so a restarted daemon continues
 //! where it stopped. Written atomically (temp file in the same directory + rename).
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
@@ -138,15 +137,11 @@ pub fn save(path: &Path, state: &LearnedState) -> Result<(), StateError> {
         path: path.to_owned(),
         source,
     };
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    let mut tmp = tempfile::NamedTempFile::new_in(dir).map_err(io)?;
-    serde_json::to_writer_pretty(&mut tmp, state).map_err(|e| io(std::io::Error::other(e)))?;
-    tmp.write_all(b"\n").map_err(io)?;
-    tmp.as_file().sync_all().map_err(io)?;
-    tmp.persist(path).map_err(|e| io(e.error))?;
+    crate::atomic::write_with(path, |w| {
+        serde_json::to_writer_pretty(&mut *w, state).map_err(std::io::Error::other)?;
+        w.write_all(b"\n")
+    })
+    .map_err(io)?;
     Ok(())
 }
 

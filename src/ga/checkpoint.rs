@@ -6,7 +6,6 @@
 //! stored, and resuming from any checkpoint gives the same result as an uninterrupted run.
 //! It is serde JSON, written atomically (temp file in the same directory, then rename).
 
-use std::io::Write;
 use std::path::Path;
 
 use serde::de::DeserializeOwned;
@@ -46,16 +45,11 @@ fn err(path: &Path, why: impl ToString) -> GaError {
 /// Write `value` as pretty JSON to `path` atomically: a temporary file in the same
 /// directory, flushed and synced, then renamed over `path`.
 pub fn write_json_atomic<T: Serialize>(path: &Path, value: &T) -> Result<(), GaError> {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    let mut tmp = tempfile::NamedTempFile::new_in(dir).map_err(|e| err(path, e))?;
-    serde_json::to_writer(&mut tmp, value).map_err(|e| err(path, e))?;
-    tmp.write_all(b"\n").map_err(|e| err(path, e))?;
-    tmp.as_file().sync_all().map_err(|e| err(path, e))?;
-    tmp.persist(path).map_err(|e| err(path, e.error))?;
-    Ok(())
+    crate::atomic::write_with(path, |w| {
+        serde_json::to_writer(&mut *w, value).map_err(std::io::Error::other)?;
+        w.write_all(b"\n")
+    })
+    .map_err(|e| err(path, e))
 }
 
 impl<G: Serialize + DeserializeOwned> Checkpoint<G> {

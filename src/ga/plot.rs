@@ -2,7 +2,6 @@
 //! `Z_U`, `Z_S` (bottom panel) per generation, drawn with the `image` crate and a built-in
 //! 3 × 5 pixel font (no font files needed).
 
-use std::io::BufWriter;
 use std::path::Path;
 
 use image::{ImageFormat, Rgb, RgbImage};
@@ -295,17 +294,10 @@ pub fn write_convergence_png(
         why,
     };
     let img = convergence_image(history, title);
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    let tmp = tempfile::NamedTempFile::new_in(dir).map_err(|e| err(e.to_string()))?;
-    {
-        let mut w = BufWriter::new(tmp.as_file());
-        img.write_to(&mut w, ImageFormat::Png)
-            .map_err(|e| err(e.to_string()))?;
-    }
-    tmp.persist(path).map_err(|e| err(e.error.to_string()))?;
+    let mut png = Vec::new();
+    img.write_to(&mut std::io::Cursor::new(&mut png), ImageFormat::Png)
+        .map_err(|e| err(e.to_string()))?;
+    crate::atomic::write(path, &png).map_err(|e| err(e.to_string()))?;
     Ok(())
 }
 
