@@ -173,20 +173,31 @@ pub fn evaluate_direct(
         direct_cycle(&mut ctl, &mut sim, &cfg.camera);
     }
     sim.set_wheel_speeds(0, 0);
-    let st = sim.supervisor();
-    let stats = ctl.stats();
-    RunReport {
-        robot: ctl.into_robot(),
-        outcome: RunOutcome {
-            finished: st.finished,
-            time_s: st.sim_time.as_secs_f64(),
-            doors_passed: st.doors_passed,
-            collisions: match cfg.collisions {
-                CollisionCount::IrEdges => st.collisions_ir,
-                CollisionCount::Contacts => st.contacts,
+    RunReport::at_end(ctl, &sim.supervisor(), cfg.collisions)
+}
+
+impl RunReport {
+    /// The report of a run that has ended: the controller's robot and counters, and the
+    /// supervisor's outcome with collisions counted as `collisions` says.
+    pub(crate) fn at_end(
+        ctl: LtlController,
+        st: &epuck_sim::SupervisorStatus,
+        collisions: CollisionCount,
+    ) -> RunReport {
+        let stats = ctl.stats();
+        RunReport {
+            robot: ctl.into_robot(),
+            outcome: RunOutcome {
+                finished: st.finished,
+                time_s: st.sim_time.as_secs_f64(),
+                doors_passed: st.doors_passed,
+                collisions: match collisions {
+                    CollisionCount::IrEdges => st.collisions_ir,
+                    CollisionCount::Contacts => st.contacts,
+                },
             },
-        },
-        stats,
+            stats,
+        }
     }
 }
 

@@ -27,8 +27,7 @@ use crate::proto::Protocol;
 use crate::virtual_robot::{self, Options, SharedBody, VirtualRobot};
 
 use super::GaKnobs;
-use super::evaluation::{CollisionCount, EvalConfig, RunReport};
-use super::fitness::RunOutcome;
+use super::evaluation::{EvalConfig, RunReport};
 use super::ltl::{LtlController, Robot};
 
 /// Evaluate `robot` through the link (see the module docs). Same arguments and, for the
@@ -129,18 +128,5 @@ async fn run(
     }
     let st = body.with(|b| b.supervisor());
     session.close().await.map_err(link)?;
-    let stats = ctl.stats();
-    Ok(RunReport {
-        robot: ctl.into_robot(),
-        outcome: RunOutcome {
-            finished: st.finished,
-            time_s: st.sim_time.as_secs_f64(),
-            doors_passed: st.doors_passed,
-            collisions: match cfg.collisions {
-                CollisionCount::IrEdges => st.collisions_ir,
-                CollisionCount::Contacts => st.contacts,
-            },
-        },
-        stats,
-    })
+    Ok(RunReport::at_end(ctl, &st, cfg.collisions))
 }
