@@ -15,7 +15,7 @@ fn shipped_seeds_load_and_seed_the_ais() {
     let seeds = SeedsFile::load(&path).unwrap();
     assert_eq!(seeds.world, "world1");
     assert_eq!(seeds.limits, LimitsKind::Stl);
-    assert_eq!(seeds.rng_seed, 42);
+    assert_eq!(seeds.rng_seed, 1);
     assert_eq!(seeds.sets.len(), 5);
     assert_eq!(seeds.knobs["populations"], 5);
     assert_eq!(seeds.knobs["size"], 10);
