@@ -1,1 +1,14 @@
 //! Shared helpers for the epuckd benchmark and experiment binaries.
+//!
+//! The `experiments` binary reproduces the paper's §6 (Tables 6–10, H1–H4):
+//! * [`plan`] — the canonical trial list, `--shard K/N` slices and per-trial seeds;
+//! * [`record`] — the CSV row types (one row per trial) and atomic file writing;
+//! * [`stats`] — two-tailed t-tests (Student and Welch) and summaries;
+//! * [`paper`] — the paper's Tables 6–10 as data;
+//! * [`report`] — the markdown report with our tables beside the paper's and the verdicts;
+//! * [`plots`] — box plots and GA convergence plots as PNG.
+
+pub mod paper;
+pub mod plan;
+pub mod record;
+pub mod stats;
