@@ -19,6 +19,7 @@ pub mod controller;
 pub mod hdc;
 pub mod rl;
 pub mod seeds;
+pub mod trial;
 
 pub mod link;
 pub mod proto;

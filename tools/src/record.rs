@@ -14,6 +14,8 @@ use std::path::Path;
 
 use anyhow::{Context, bail};
 
+pub use epuckd::trial::TrialEnd;
+
 use crate::plan::{Experiment, Scheme, SetId, SystemId, TrialSpec};
 
 /// The caps and weight of §6.4 / eq 14.
@@ -69,25 +71,6 @@ fn static_world(name: &str, v: &str) -> Result<&'static str, String> {
         .find(|w| **w == v)
         .copied()
         .ok_or_else(|| format!("field {name}: unknown world {v:?}"))
-}
-
-/// How an STL trial ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum TrialEnd {
-    /// The stop test fired (§6.4).
-    Found,
-    /// The run reached the time cap without finding the target.
-    TimeCap,
-}
-
-impl TrialEnd {
-    /// Name in the CSV.
-    pub const fn name(self) -> &'static str {
-        match self {
-            TrialEnd::Found => "found",
-            TrialEnd::TimeCap => "time_cap",
-        }
-    }
 }
 
 /// One STL trial (§6.4): a run until the target is found or the time cap; collisions keep
@@ -221,7 +204,12 @@ impl CsvRow for StlRow {
         let end = match f[8] {
             "found" => TrialEnd::Found,
             "time_cap" => TrialEnd::TimeCap,
-            v => return Err(format!("field end: expected found or time_cap, got {v:?}")),
+            "collision_cap" => TrialEnd::CollisionCap,
+            v => {
+                return Err(format!(
+                    "field end: expected found, time_cap or collision_cap, got {v:?}"
+                ));
+            }
         };
         let row = StlRow {
             experiment: f[0].parse().map_err(|e| format!("field experiment: {e}"))?,

@@ -1,0 +1,237 @@
+//! One short-term-learning trial in the simulator, synchronously (paper §6.4): the control
+//! cycle of TEAM.md decision 3 on the direct sim path ([`crate::controller::run_cycle`],
+//! then `body.advance(192 ms)`), until the stop test fires or the time cap is reached.
+//!
+//! Accounting follows the paper's Table 10, which counts a run that exceeded both caps under
+//! both causes and whose Table 8 means cap ˢC at 100 (e.g. URL R1 in the real world: ˢC = 100,
+//! ˢT = 1678 s, ˢq = 1239 with 100 % collision failures but only 20 % time failures): a run
+//! therefore continues past the collision cap until the target is found or the time cap, and
+//! the caller caps T and C when it computes means and eq 14. With
+//! [`TrialSettings::stop_at_collision_cap`] a run ends at the collision cap instead (the
+//! daemon's behaviour, which protects a real robot).
+//!
+//! Collisions are counted with the daemon's [`RunTracker`] (rising edges of max(IR) ≥ 2400,
+//! what a real robot can count); physical contacts come from the simulator's supervisor.
+//! Sans-IO and deterministic: no clock, no I/O; the controller carries its own seeded RNG.
+
+use epuck_sim::{Body, CONTROL_PERIOD, Sim};
+
+use crate::controller::{Controller, run_cycle};
+use crate::daemon::runs::{CycleObservation, Outcome, RunLimits, RunTracker};
+use crate::frame::{CameraImage, SensorFrame, SensorRequest};
+
+/// The paper's camera grid: 15 × 3 pixels over 0.3 rad (§4.1).
+pub const CAMERA: (u16, u16, f32) = (15, 3, 0.3);
+
+/// Read what `req` asks for from a simulated body (the direct sim path of the cycle).
+pub fn sense<B: Body + ?Sized>(body: &mut B, req: SensorRequest) -> SensorFrame {
+    let mut frame = SensorFrame::default();
+    if req.proximity {
+        frame.proximity = body.proximity();
+    }
+    if req.ambient {
+        frame.ambient = Some(body.ambient());
+    }
+    if req.camera {
+        let (w, h, fov) = CAMERA;
+        let px = body.camera(w, h, fov);
+        frame.image = Some(CameraImage {
+            width: w,
+            height: h,
+            rgb: px
+                .iter()
+                .map(|v| CameraImage::rgb565_to_rgb888((v >> 8) as u8, *v as u8))
+                .collect(),
+        });
+        frame.image_captured_at = Some(body.sim_time());
+    }
+    if req.steps {
+        let s = body.steps();
+        frame.steps = Some([i64::from(s[0]), i64::from(s[1])]);
+    }
+    frame
+}
+
+/// How a trial is bounded.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrialSettings {
+    /// Caps and collision threshold (§6.4: 4000 s, 100 collisions, 2400, ρ = 8).
+    pub limits: RunLimits,
+    /// End the run at the collision cap (daemon behaviour) instead of continuing until the
+    /// target is found or time runs out (the paper's accounting; default false).
+    pub stop_at_collision_cap: bool,
+}
+
+impl Default for TrialSettings {
+    fn default() -> Self {
+        TrialSettings {
+            limits: RunLimits::default(),
+            stop_at_collision_cap: false,
+        }
+    }
+}
+
+/// How a trial ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TrialEnd {
+    /// The stop test fired.
+    Found,
+    /// The time cap was reached first.
+    TimeCap,
+    /// The collision cap was reached (only with `stop_at_collision_cap`).
+    CollisionCap,
+}
+
+impl TrialEnd {
+    /// Name in CSVs and summaries (`found`, `time_cap`, `collision_cap`).
+    pub const fn name(self) -> &'static str {
+        match self {
+            TrialEnd::Found => "found",
+            TrialEnd::TimeCap => "time_cap",
+            TrialEnd::CollisionCap => "collision_cap",
+        }
+    }
+}
+
+/// The result of one trial (uncapped T and C).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrialResult {
+    /// How it ended.
+    pub end: TrialEnd,
+    /// Task time ˢT in simulated seconds.
+    pub t_s: f64,
+    /// Collisions ˢC: rising edges of max(IR) ≥ the collision threshold.
+    pub collisions: u32,
+    /// Physical contacts counted by the supervisor (ground truth).
+    pub contacts: u32,
+    /// Control cycles.
+    pub cycles: u64,
+    /// Share of cycles with α ≠ β.
+    pub difference_rate: f64,
+}
+
+/// Run one trial of `controller` in `sim` from the sim's current placement.
+pub fn run_stl_trial<C: Controller + ?Sized>(
+    controller: &mut C,
+    sim: &mut Sim,
+    settings: &TrialSettings,
+) -> TrialResult {
+    let limits = settings.limits;
+    let mut tracker = RunTracker::new(limits, 1);
+    let start = sim.sim_time();
+    let end = loop {
+        let mut command = None;
+        let step = run_cycle(controller, |req| sense(sim, req), |cmd| command = Some(cmd));
+        if let Some(cmd) = command {
+            sim.set_wheel_speeds(cmd.left, cmd.right);
+        }
+        let found = step.record.target_found;
+        if !found {
+            sim.advance(CONTROL_PERIOD);
+        }
+        let elapsed = sim.sim_time().saturating_sub(start);
+        let outcome = tracker.observe(CycleObservation {
+            elapsed,
+            max_proximity: step.record.vmax,
+            found,
+            idiotypic_difference: step.record.idiotypic_difference,
+        });
+        match outcome {
+            Some(Outcome::Found) => break TrialEnd::Found,
+            Some(Outcome::CollisionCap) if settings.stop_at_collision_cap => {
+                break TrialEnd::CollisionCap;
+            }
+            _ if elapsed >= limits.max_time => break TrialEnd::TimeCap,
+            _ => {}
+        }
+    };
+    sim.set_wheel_speeds(0, 0);
+    let s = tracker.summary(Outcome::Found);
+    TrialResult {
+        end,
+        t_s: s.t_s,
+        collisions: s.collisions,
+        contacts: sim.supervisor().contacts,
+        cycles: s.cycles,
+        difference_rate: s.idiotypic_difference_rate,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::time::Duration;
+
+    use super::*;
+    use crate::config::Config;
+    use crate::controller::HandDesignedController;
+    use crate::frame::WheelCommand;
+    use crate::controller::{Step, StepRecord};
+    use epuck_sim::World;
+
+    /// Drives straight ahead forever and never finds anything.
+    struct Straight;
+    impl Controller for Straight {
+        fn plan(&self) -> SensorRequest {
+            SensorRequest::PROXIMITY
+        }
+        fn wants_camera(&self, _: &SensorFrame) -> bool {
+            false
+        }
+        fn step(&mut self, frame: &SensorFrame) -> Step {
+            Step {
+                command: WheelCommand::speeds(800, 800),
+                record: StepRecord {
+                    vmax: *frame.proximity.iter().max().unwrap_or(&0),
+                    ..Default::default()
+                },
+            }
+        }
+    }
+
+    #[test]
+    fn time_cap_ends_a_run_and_collisions_continue_past_their_cap() {
+        let world = World::builtin("pen").unwrap();
+        let mut sim = Sim::new(&world, 3);
+        let settings = TrialSettings {
+            limits: RunLimits {
+                max_time: Duration::from_secs(60),
+                max_collisions: 1,
+                ..RunLimits::default()
+            },
+            ..TrialSettings::default()
+        };
+        let r = run_stl_trial(&mut Straight, &mut sim, &settings);
+        assert_eq!(r.end, TrialEnd::TimeCap);
+        assert!(r.t_s >= 60.0 && r.t_s < 60.2, "{r:?}");
+        assert_eq!(r.cycles, (r.t_s / 0.192).round() as u64);
+        let mut sim = Sim::new(&world, 3);
+        let stop = TrialSettings {
+            stop_at_collision_cap: true,
+            ..settings
+        };
+        let s = run_stl_trial(&mut Straight, &mut sim, &stop);
+        if r.collisions >= 1 {
+            assert_eq!(s.end, TrialEnd::CollisionCap);
+            assert_eq!(s.collisions, 1);
+        }
+    }
+
+    #[test]
+    fn hdc_trial_is_deterministic() {
+        let world = World::builtin("world3").unwrap();
+        let cfg = Config::default();
+        let settings = TrialSettings {
+            limits: RunLimits {
+                max_time: Duration::from_secs(120),
+                ..RunLimits::default()
+            },
+            ..TrialSettings::default()
+        };
+        let run = || {
+            let mut sim = Sim::new(&world, 11);
+            let mut c = HandDesignedController::new(&cfg, 5);
+            run_stl_trial(&mut c, &mut sim, &settings)
+        };
+        assert_eq!(run(), run());
+    }
+}
