@@ -164,8 +164,8 @@ mod tests {
     use super::*;
     use crate::config::Config;
     use crate::controller::HandDesignedController;
-    use crate::frame::WheelCommand;
     use crate::controller::{Step, StepRecord};
+    use crate::frame::WheelCommand;
     use epuck_sim::World;
 
     /// Drives straight ahead forever and never finds anything.

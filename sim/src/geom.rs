@@ -330,9 +330,12 @@ mod tests {
                     Geom::Segment { a, b } => {
                         Segment::new(v(a), v(b)).cast_local_ray(&ray, 10.0, true)
                     }
-                    Geom::Circle { c, r } => {
-                        Ball::new(r as f32).cast_ray(&Pose::translation(c.x as f32, c.y as f32), &ray, 10.0, true)
-                    }
+                    Geom::Circle { c, r } => Ball::new(r as f32).cast_ray(
+                        &Pose::translation(c.x as f32, c.y as f32),
+                        &ray,
+                        10.0,
+                        true,
+                    ),
                     Geom::Box { c, half, .. } => Cuboid::new(v(half)).cast_ray(
                         &Pose::new(v(c), ang as f32),
                         &ray,
@@ -366,9 +369,15 @@ mod tests {
             Geom::Segment { a, b } => {
                 let da = (a - o).cross(u).abs();
                 let db = (b - o).cross(u).abs();
-                da < 1e-4 || db < 1e-4 || u.cross((b - a) * (1.0 / (b - a).norm())).abs() < 0.05 || (a - o).dot(u).abs() < 1e-4 || (b - o).dot(u).abs() < 1e-4
+                da < 1e-4
+                    || db < 1e-4
+                    || u.cross((b - a) * (1.0 / (b - a).norm())).abs() < 0.05
+                    || (a - o).dot(u).abs() < 1e-4
+                    || (b - o).dot(u).abs() < 1e-4
             }
-            Geom::Circle { c, r } => ((c - o).cross(u).abs() - r).abs() < 1e-4 || ((c - o).norm() - r).abs() < 1e-4,
+            Geom::Circle { c, r } => {
+                ((c - o).cross(u).abs() - r).abs() < 1e-4 || ((c - o).norm() - r).abs() < 1e-4
+            }
             Geom::Box { c, half, rot } => {
                 let corners = [
                     V2::new(half.x, half.y),
@@ -376,7 +385,9 @@ mod tests {
                     V2::new(half.x, -half.y),
                     V2::new(-half.x, -half.y),
                 ];
-                corners.iter().any(|k| (c + k.rot(rot) - o).cross(u).abs() < 1e-4)
+                corners
+                    .iter()
+                    .any(|k| (c + k.rot(rot) - o).cross(u).abs() < 1e-4)
                     || g.signed_distance(o).abs() < 1e-4
             }
         }

@@ -106,14 +106,46 @@ pub struct IrPose {
 /// Sensor poses ps0..ps7 from Webots `E-puck.proto` (epuck-protocols.md §4.3), clockwise
 /// from the front right.
 pub const IR_POSES: [IrPose; 8] = [
-    IrPose { x: 0.030, y: -0.010, yaw_deg: -17.2 },
-    IrPose { x: 0.022, y: -0.025, yaw_deg: -45.9 },
-    IrPose { x: 0.000, y: -0.031, yaw_deg: -90.0 },
-    IrPose { x: -0.030, y: -0.015, yaw_deg: -151.5 },
-    IrPose { x: -0.030, y: 0.015, yaw_deg: 151.2 },
-    IrPose { x: 0.000, y: 0.031, yaw_deg: 90.0 },
-    IrPose { x: 0.022, y: 0.025, yaw_deg: 45.8 },
-    IrPose { x: 0.030, y: 0.010, yaw_deg: 17.1 },
+    IrPose {
+        x: 0.030,
+        y: -0.010,
+        yaw_deg: -17.2,
+    },
+    IrPose {
+        x: 0.022,
+        y: -0.025,
+        yaw_deg: -45.9,
+    },
+    IrPose {
+        x: 0.000,
+        y: -0.031,
+        yaw_deg: -90.0,
+    },
+    IrPose {
+        x: -0.030,
+        y: -0.015,
+        yaw_deg: -151.5,
+    },
+    IrPose {
+        x: -0.030,
+        y: 0.015,
+        yaw_deg: 151.2,
+    },
+    IrPose {
+        x: 0.000,
+        y: 0.031,
+        yaw_deg: 90.0,
+    },
+    IrPose {
+        x: 0.022,
+        y: 0.025,
+        yaw_deg: 45.8,
+    },
+    IrPose {
+        x: 0.030,
+        y: 0.010,
+        yaw_deg: 17.1,
+    },
 ];
 
 /// A standard normal deviate from two uniform `u32`s (Box–Muller, cosine branch).

@@ -97,8 +97,12 @@ pub fn render(sim: &Sim, opts: &RenderOptions) -> RgbImage {
     let b = sim.world().bounds();
     let k = opts.px_per_m.max(10.0);
     let (ox, oy) = (b.min[0] - opts.margin, b.min[1] - opts.margin);
-    let w = ((b.max[0] - b.min[0] + 2.0 * opts.margin) * k).ceil().clamp(1.0, 8000.0) as u32;
-    let h = ((b.max[1] - b.min[1] + 2.0 * opts.margin) * k).ceil().clamp(1.0, 8000.0) as u32;
+    let w = ((b.max[0] - b.min[0] + 2.0 * opts.margin) * k)
+        .ceil()
+        .clamp(1.0, 8000.0) as u32;
+    let h = ((b.max[1] - b.min[1] + 2.0 * opts.margin) * k)
+        .ceil()
+        .clamp(1.0, 8000.0) as u32;
     let floor = sim.world().floor_colour.map(|c| 255 - (255 - c) / 3);
     let mut cv = Canvas {
         img: RgbImage::from_pixel(w, h, Rgb([255, 255, 255])),
@@ -120,7 +124,11 @@ pub fn render(sim: &Sim, opts: &RenderOptions) -> RgbImage {
         for i in 0..n {
             let s0 = a + (bb - a) * (i as f64 / n as f64);
             let s1 = a + (bb - a) * ((i as f64 + 1.0) / n as f64);
-            let c = if i % 2 == 0 { [220, 30, 30] } else { [255, 255, 255] };
+            let c = if i % 2 == 0 {
+                [220, 30, 30]
+            } else {
+                [255, 255, 255]
+            };
             cv.segment(s0, s1, 0.01, c);
         }
     }
@@ -157,12 +165,22 @@ pub fn render(sim: &Sim, opts: &RenderOptions) -> RgbImage {
     for q in sim.wanderer_poses() {
         let c = V2::new(q.x, q.y);
         cv.disc(c, BODY_RADIUS, [130, 160, 130]);
-        cv.segment(c, c + V2::from_angle(q.heading) * BODY_RADIUS, 1.5 / k, [40, 60, 40]);
+        cv.segment(
+            c,
+            c + V2::from_angle(q.heading) * BODY_RADIUS,
+            1.5 / k,
+            [40, 60, 40],
+        );
     }
     let pose = sim.pose();
     let c = V2::new(pose.x, pose.y);
     cv.disc(c, BODY_RADIUS, [50, 50, 50]);
-    cv.segment(c, c + V2::from_angle(pose.heading) * BODY_RADIUS, 2.0 / k, [255, 255, 255]);
+    cv.segment(
+        c,
+        c + V2::from_angle(pose.heading) * BODY_RADIUS,
+        2.0 / k,
+        [255, 255, 255],
+    );
     for p in &tr.contacts {
         cv.ring(V2::from_arr(*p), 0.012, 1.5 / k, [230, 0, 0]);
     }
@@ -170,7 +188,12 @@ pub fn render(sim: &Sim, opts: &RenderOptions) -> RgbImage {
         let c = V2::from_arr(*p);
         let d = 0.01;
         cv.segment(c - V2::new(d, d), c + V2::new(d, d), 1.2 / k, [200, 0, 200]);
-        cv.segment(c - V2::new(d, -d), c + V2::new(d, -d), 1.2 / k, [200, 0, 200]);
+        cv.segment(
+            c - V2::new(d, -d),
+            c + V2::new(d, -d),
+            1.2 / k,
+            [200, 0, 200],
+        );
     }
     cv.img
 }

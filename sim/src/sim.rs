@@ -408,7 +408,12 @@ impl Sim {
             statics.push(Static::new(g, s.colour, s.height, StaticKind::Wall));
         }
         for b in &w.boxes {
-            statics.push(Static::new(box_geom(b), b.colour, b.height, StaticKind::Obstacle));
+            statics.push(Static::new(
+                box_geom(b),
+                b.colour,
+                b.height,
+                StaticKind::Obstacle,
+            ));
         }
         for c in &w.cylinders {
             let g = Geom::Circle {
@@ -431,7 +436,12 @@ impl Sim {
                 a: V2::from_arr(d.a),
                 b: V2::from_arr(d.b),
             };
-            statics.push(Static::new(g, d.colour, default_door_height(w), StaticKind::Door));
+            statics.push(Static::new(
+                g,
+                d.colour,
+                default_door_height(w),
+                StaticKind::Door,
+            ));
         }
         self.statics = statics;
         self.robots.clear();
@@ -455,9 +465,12 @@ impl Sim {
             let half = t.size / 2.0;
             let c = match (t.at, t.region) {
                 (Some(p), _) => V2::from_arr(p),
-                (None, Some(r)) => {
-                    self.free_spot(&mut rng, &r, half * std::f64::consts::SQRT_2, clearance * 4.0)
-                }
+                (None, Some(r)) => self.free_spot(
+                    &mut rng,
+                    &r,
+                    half * std::f64::consts::SQRT_2,
+                    clearance * 4.0,
+                ),
                 (None, None) => V2::default(),
             };
             let g = match t.shape {
@@ -553,7 +566,11 @@ impl Sim {
 
     fn try_free_spot(&self, rng: &mut ChaCha8Rng, region: &Rect, r: f64, gap: f64) -> Option<V2> {
         let sample = |rng: &mut ChaCha8Rng, lo: f64, hi: f64| {
-            if lo < hi { rng.random_range(lo..hi) } else { (lo + hi) / 2.0 }
+            if lo < hi {
+                rng.random_range(lo..hi)
+            } else {
+                (lo + hi) / 2.0
+            }
         };
         for attempt in 0..2000 {
             let g = if attempt < 1000 { gap } else { 0.0 };
@@ -701,8 +718,7 @@ impl Sim {
         let mut list = std::mem::take(&mut self.robots[i].nbr);
         list.clear();
         for (k, s) in self.statics.iter().enumerate() {
-            if s.solid && (s.bc - c).norm() - s.br <= reach && s.geom.signed_distance(c) <= reach
-            {
+            if s.solid && (s.bc - c).norm() - s.br <= reach && s.geom.signed_distance(c) <= reach {
                 list.push(k as u32);
             }
         }
@@ -944,7 +960,12 @@ impl Sim {
             let rng = &mut self.noise_rng;
             rng.set_word_pos(u128::from(self.substeps) * 16);
             for k in 0..4 {
-                let (a, b, c, d) = (rng.next_u32(), rng.next_u32(), rng.next_u32(), rng.next_u32());
+                let (a, b, c, d) = (
+                    rng.next_u32(),
+                    rng.next_u32(),
+                    rng.next_u32(),
+                    rng.next_u32(),
+                );
                 zs[2 * k] = gaussian(a, b);
                 zs[2 * k + 1] = gaussian(c, d);
             }
@@ -1128,10 +1149,7 @@ impl Body for Sim {
 
     fn steps(&self) -> [i32; 2] {
         let s = self.robots[0].steps_milli;
-        [
-            s[0].div_euclid(1000) as i32,
-            s[1].div_euclid(1000) as i32,
-        ]
+        [s[0].div_euclid(1000) as i32, s[1].div_euclid(1000) as i32]
     }
 
     fn set_steps(&mut self, left: i32, right: i32) {

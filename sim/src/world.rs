@@ -513,10 +513,7 @@ impl World {
 
     fn parse(text: &str, origin: &str) -> Result<World, WorldError> {
         let world: World = toml::from_str(text).map_err(|e| {
-            let (line, column) = e
-                .span()
-                .map(|s| line_col(text, s.start))
-                .unwrap_or((0, 0));
+            let (line, column) = e.span().map(|s| line_col(text, s.start)).unwrap_or((0, 0));
             WorldError::Parse {
                 origin: origin.to_string(),
                 line,
@@ -524,11 +521,13 @@ impl World {
                 message: e.message().trim().replace('\n', " "),
             }
         })?;
-        world.validate().map_err(|(field, message)| WorldError::Invalid {
-            origin: origin.to_string(),
-            field,
-            message,
-        })?;
+        world
+            .validate()
+            .map_err(|(field, message)| WorldError::Invalid {
+                origin: origin.to_string(),
+                field,
+                message,
+            })?;
         Ok(world)
     }
 
@@ -610,7 +609,10 @@ impl World {
             if x.is_finite() && x > 0.0 {
                 Ok(())
             } else {
-                Err((f.to_string(), format!("{x} must be a positive number of metres")))
+                Err((
+                    f.to_string(),
+                    format!("{x} must be a positive number of metres"),
+                ))
             }
         };
         let rect = |f: &str, r: &Rect| -> Result<(), (String, String)> {
@@ -635,7 +637,10 @@ impl World {
             return bad("name".into(), "must not be empty".into());
         }
         if !(self.clearance.is_finite() && self.clearance >= 0.0) {
-            return bad("clearance".into(), format!("{} must be ≥ 0", self.clearance));
+            return bad(
+                "clearance".into(),
+                format!("{} must be ≥ 0", self.clearance),
+            );
         }
         if self.ambient > 4095 {
             return bad("ambient".into(), format!("{} is above 4095", self.ambient));
@@ -709,11 +714,17 @@ impl World {
             pos(&format!("{f}.size[0]"), r.size[0])?;
             pos(&format!("{f}.size[1]"), r.size[1])?;
             if r.size[0] > r.size[1] {
-                return bad(format!("{f}.size"), format!("min {} > max {}", r.size[0], r.size[1]));
+                return bad(
+                    format!("{f}.size"),
+                    format!("min {} > max {}", r.size[0], r.size[1]),
+                );
             }
             pos(&format!("{f}.height"), r.height)?;
             if r.count > 1000 {
-                return bad(format!("{f}.count"), format!("{} is more than 1000", r.count));
+                return bad(
+                    format!("{f}.count"),
+                    format!("{} is more than 1000", r.count),
+                );
             }
         }
         for (i, w) in self.wanderers.iter().enumerate() {
@@ -724,7 +735,10 @@ impl World {
                 place(&f, &w.at, &w.region)?;
             }
             if !(0..=1100).contains(&w.speed) {
-                return bad(format!("{f}.speed"), format!("{} is outside 0..=1100", w.speed));
+                return bad(
+                    format!("{f}.speed"),
+                    format!("{} is outside 0..=1100", w.speed),
+                );
             }
         }
         if self.fixed_solids().is_empty() {
@@ -758,7 +772,10 @@ pub(crate) fn box_geom(b: &BoxSpec) -> Geom {
 fn line_col(text: &str, offset: usize) -> (usize, usize) {
     let before = &text[..offset.min(text.len())];
     let line = before.matches('\n').count() + 1;
-    let col = before.rfind('\n').map_or(before.len(), |i| before.len() - i - 1) + 1;
+    let col = before
+        .rfind('\n')
+        .map_or(before.len(), |i| before.len() - i - 1)
+        + 1;
     (line, col)
 }
 
@@ -770,7 +787,11 @@ mod tests {
     fn every_builtin_world_parses() {
         for name in BUILTIN_NAMES {
             let w = World::builtin(name);
-            assert!(w.is_ok(), "{name}: {}", w.err().map(|e| e.to_string()).unwrap_or_default());
+            assert!(
+                w.is_ok(),
+                "{name}: {}",
+                w.err().map(|e| e.to_string()).unwrap_or_default()
+            );
         }
         assert!(World::load("world1").is_ok());
         assert!(matches!(World::load("nope"), Err(WorldError::Unknown(_))));
@@ -807,12 +828,22 @@ b = [1, 0]
         assert!(e.contains("missing field `b`"), "{e}");
         let e = err_of(&MINI.replace("at = [0.5, 0.5]", "at = [0.5, 0.01]"));
         assert!(e.contains("robot.at") && e.contains("walls[0]"), "{e}");
-        let e = err_of(&format!("{MINI}\n[[doors]]\na = [0, 0]\nb = [0, 1]\nfrom = 0\nto = 1\n"));
-        assert!(e.contains("doors[0].from") && e.contains("room 0 does not exist"), "{e}");
-        let e = err_of(&format!("{MINI}\n[[cylinders]]\ncenter = [0.2, 0.8]\nradius = -1\n"));
+        let e = err_of(&format!(
+            "{MINI}\n[[doors]]\na = [0, 0]\nb = [0, 1]\nfrom = 0\nto = 1\n"
+        ));
+        assert!(
+            e.contains("doors[0].from") && e.contains("room 0 does not exist"),
+            "{e}"
+        );
+        let e = err_of(&format!(
+            "{MINI}\n[[cylinders]]\ncenter = [0.2, 0.8]\nradius = -1\n"
+        ));
         assert!(e.contains("cylinders[0].radius") && e.contains("-1"), "{e}");
         let e = err_of(&MINI.replace("at = [0.5, 0.5]", ""));
-        assert!(e.contains("robot") && e.contains("missing `at` or `region`"), "{e}");
+        assert!(
+            e.contains("robot") && e.contains("missing `at` or `region`"),
+            "{e}"
+        );
         let e = err_of(&MINI.replace("[0.5, 0.5]", "\"x\""));
         assert!(e.contains("<world>:4:"), "{e}");
     }

@@ -68,7 +68,12 @@ fn render_cmd(a: RenderArgs) -> anyhow::Result<ExitCode> {
     sim.reset_run(a.run);
     let mut ctrl = WanderAvoid::new(500);
     let mut rng = ChaCha8Rng::seed_from_u64(a.seed ^ 0x5eed);
-    let (end, _) = drive(&mut sim, &mut ctrl, &mut rng, Duration::from_secs_f64(a.seconds));
+    let (end, _) = drive(
+        &mut sim,
+        &mut ctrl,
+        &mut rng,
+        Duration::from_secs_f64(a.seconds),
+    );
     let st = sim.supervisor();
     let img = render(
         &sim,

@@ -11,4 +11,5 @@
 pub mod paper;
 pub mod plan;
 pub mod record;
+pub mod report;
 pub mod stats;

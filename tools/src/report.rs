@@ -1,0 +1,1224 @@
+//! The markdown report: our tables beside the paper's (Tables 6–10), the nine-antigen
+//! comparison (§6.6), and verdicts on H1–H4 computed from the data with the numbers that
+//! decide them. Where our results differ from the paper's, the report says so and gives the
+//! likely reason.
+//!
+//! The report is a pure function of the [`Dataset`] (the CSVs and `meta.json`), so a report
+//! made from merged shards is byte-identical to one made from an unsharded run.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+
+use serde::{Deserialize, Serialize};
+
+use crate::paper;
+use crate::plan::{Experiment, STL_WORLDS, Scheme, SetId, SystemId, stl_rows};
+use crate::record::{Caps, HistoryRow, LtlRow, StlRow};
+use crate::stats::{SIGNIFICANCE_PCT, TTest, TTestKind, mean, std_dev, t_test};
+
+/// Run parameters recorded in `meta.json` (shards of one sweep must agree on them).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Meta {
+    /// Base seed of every derived seed.
+    pub base_seed: u64,
+    /// Experiments in the sweep (`ltl`, `stl`, `nine`).
+    pub experiments: Vec<String>,
+    /// STL trials per system and world.
+    pub trials: u32,
+    /// LTL repeats per scheme and world.
+    pub repeats: u32,
+    /// Where the seeded systems' behaviour sets came from, per experiment (description and
+    /// digest).
+    pub seeds: BTreeMap<String, String>,
+}
+
+impl Meta {
+    /// The `experiments run` command line equivalent to these parameters.
+    pub fn command(&self) -> String {
+        let only = if self.experiments.len() == 1 {
+            format!(" --only {}", self.experiments[0])
+        } else {
+            String::new()
+        };
+        format!(
+            "cargo run --release -p epuck-tools --bin experiments -- run{only} --trials {} --repeats {} --seed {} --out DIR",
+            self.trials, self.repeats, self.base_seed
+        )
+    }
+}
+
+/// Everything a report is made from.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Dataset {
+    /// Parameters.
+    pub meta: Meta,
+    /// STL trials (eight and nine antigens), canonical order.
+    pub stl: Vec<StlRow>,
+    /// LTL GA runs, canonical order.
+    pub ltl: Vec<LtlRow>,
+    /// GA generations, canonical order.
+    pub history: Vec<HistoryRow>,
+}
+
+/// The three STL metrics.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Metric {
+    /// Collisions ˢC (capped at 100).
+    C,
+    /// Task time ˢT (capped at 4000 s).
+    T,
+    /// Solution quality ˢq (eq 14).
+    Q,
+}
+
+impl Metric {
+    /// All, in the paper's column order.
+    pub const ALL: [Metric; 3] = [Metric::C, Metric::T, Metric::Q];
+
+    /// Column label.
+    pub const fn label(self) -> &'static str {
+        match self {
+            Metric::C => "ˢC",
+            Metric::T => "ˢT",
+            Metric::Q => "ˢq",
+        }
+    }
+
+    /// The metric of one trial (capped as the paper's means are).
+    pub fn of(self, r: &StlRow, caps: &Caps) -> f64 {
+        match self {
+            Metric::C => f64::from(r.c_capped(caps)),
+            Metric::T => r.t_capped(caps),
+            Metric::Q => r.q(caps),
+        }
+    }
+
+    fn paper(self, m: &paper::StlMeans) -> f64 {
+        match self {
+            Metric::C => m.c,
+            Metric::T => m.t,
+            Metric::Q => m.q,
+        }
+    }
+}
+
+/// Values of `metric` for one (experiment, system, set, world) cell.
+pub fn cell_values(
+    rows: &[StlRow],
+    e: Experiment,
+    sys: SystemId,
+    set: SetId,
+    world: &str,
+    metric: Metric,
+) -> Vec<f64> {
+    let caps = Caps::default();
+    rows.iter()
+        .filter(|r| r.experiment == e && r.system == sys && r.set == set && r.world == world)
+        .map(|r| metric.of(r, &caps))
+        .collect()
+}
+
+fn cell_rows<'a>(
+    rows: &'a [StlRow],
+    e: Experiment,
+    sys: SystemId,
+    set: SetId,
+    world: &str,
+) -> Vec<&'a StlRow> {
+    rows.iter()
+        .filter(|r| r.experiment == e && r.system == sys && r.set == set && r.world == world)
+        .collect()
+}
+
+fn fmt_num(x: f64) -> String {
+    if x.is_nan() {
+        "–".into()
+    } else if x.abs() >= 100.0 {
+        format!("{x:.0}")
+    } else {
+        format!("{x:.1}")
+    }
+}
+
+fn fmt_conf(t: Option<TTest>) -> String {
+    match t {
+        None => "–".into(),
+        Some(t) => {
+            let c = t.confidence_pct();
+            if t.significant_at(SIGNIFICANCE_PCT) {
+                format!("**{c:.1}**")
+            } else {
+                format!("{c:.1}")
+            }
+        }
+    }
+}
+
+fn paper_conf(c: Option<f64>) -> String {
+    match c {
+        None => "–".into(),
+        Some(c) if c >= SIGNIFICANCE_PCT => format!("**{c}**"),
+        Some(c) => format!("{c}"),
+    }
+}
+
+/// One comparison "A is better than B" (lower is better for every metric) and its outcome.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Comparison {
+    /// What is compared, for people.
+    pub what: String,
+    /// Mean of A.
+    pub mean_a: f64,
+    /// Mean of B.
+    pub mean_b: f64,
+    /// Student's t-test of A against B.
+    pub test: Option<TTest>,
+}
+
+impl Comparison {
+    /// A's mean is lower (better) than B's.
+    pub fn favours(&self) -> bool {
+        self.mean_a < self.mean_b
+    }
+
+    /// Significant at 99 % in A's favour.
+    pub fn significant_for(&self) -> bool {
+        self.favours()
+            && self
+                .test
+                .is_some_and(|t| t.significant_at(SIGNIFICANCE_PCT))
+    }
+
+    /// Significant at 99 % against A.
+    pub fn significant_against(&self) -> bool {
+        self.mean_a > self.mean_b
+            && self
+                .test
+                .is_some_and(|t| t.significant_at(SIGNIFICANCE_PCT))
+    }
+}
+
+/// A verdict on a hypothesis.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Verdict {
+    /// Every comparison's mean favours it and at least half are significant at 99 %.
+    Supported,
+    /// Neither supported nor contradicted by the rule.
+    PartlySupported,
+    /// A comparison is significantly against it, or none is significantly for it.
+    NotSupported,
+    /// No data.
+    NoData,
+}
+
+impl Verdict {
+    /// For people.
+    pub const fn label(self) -> &'static str {
+        match self {
+            Verdict::Supported => "**supported**",
+            Verdict::PartlySupported => "**partly supported**",
+            Verdict::NotSupported => "**not supported**",
+            Verdict::NoData => "**no data**",
+        }
+    }
+}
+
+/// Tally of a set of comparisons.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Tally {
+    /// Comparisons made.
+    pub n: usize,
+    /// Whose mean favours the hypothesis.
+    pub favour: usize,
+    /// Significant at 99 % in favour.
+    pub sig_for: usize,
+    /// Significant at 99 % against.
+    pub sig_against: usize,
+}
+
+impl Tally {
+    /// Count comparisons.
+    pub fn of(cs: &[Comparison]) -> Tally {
+        Tally {
+            n: cs.len(),
+            favour: cs.iter().filter(|c| c.favours()).count(),
+            sig_for: cs.iter().filter(|c| c.significant_for()).count(),
+            sig_against: cs.iter().filter(|c| c.significant_against()).count(),
+        }
+    }
+
+    /// The verdict rule of [`Verdict`].
+    pub fn verdict(&self) -> Verdict {
+        if self.n == 0 {
+            Verdict::NoData
+        } else if self.sig_against > 0 || self.sig_for == 0 {
+            Verdict::NotSupported
+        } else if self.favour == self.n && 2 * self.sig_for >= self.n {
+            Verdict::Supported
+        } else {
+            Verdict::PartlySupported
+        }
+    }
+
+    fn describe(&self) -> String {
+        format!(
+            "{} comparisons: mean better in {}, significantly better (99 %) in {}, significantly worse in {}",
+            self.n, self.favour, self.sig_for, self.sig_against
+        )
+    }
+}
+
+fn compare(what: String, a: &[f64], b: &[f64]) -> Option<Comparison> {
+    if a.is_empty() || b.is_empty() {
+        return None;
+    }
+    Some(Comparison {
+        what,
+        mean_a: mean(a),
+        mean_b: mean(b),
+        test: t_test(a, b, TTestKind::Student),
+    })
+}
+
+/// The Table 9 pairs for an experiment: (A, B, set of the unseeded member or `-`).
+fn table9_pairs(e: Experiment) -> Vec<(SystemId, SetId, SystemId, SetId)> {
+    use SetId::{None as N, R1, R2};
+    use SystemId::*;
+    let mut v = vec![(Sie, N, Srl, N)];
+    if e == Experiment::Stl {
+        v.push((Sie, N, Hdc, N));
+    }
+    let sets: &[SetId] = if e == Experiment::Stl {
+        &[R1, R2]
+    } else {
+        &[R1]
+    };
+    for seeded in [Sie, Srl] {
+        for &s in sets {
+            v.push((seeded, N, Uie, s));
+            v.push((seeded, N, Url, s));
+        }
+    }
+    for &s in sets {
+        v.push((Uie, s, Url, s));
+    }
+    v
+}
+
+fn pair_set(sa: SetId, sb: SetId) -> SetId {
+    if sa == SetId::None { sb } else { sa }
+}
+
+/// Renders the whole report.
+pub fn render(ds: &Dataset) -> String {
+    let mut out = String::new();
+    let m = &ds.meta;
+    let _ = writeln!(
+        out,
+        "# Reproduction of Whitbrook, Aickelin & Garibaldi, §6: Tables 6–10 and H1–H4\n"
+    );
+    let _ = writeln!(
+        out,
+        "Generated by `experiments report` from the CSVs in this directory (one row per trial). \
+         Parameters: base seed {}, {} STL trials per system and world, {} LTL repeats per scheme \
+         and world, experiments: {}. Equivalent command:\n\n```\n{}\n```\n",
+        m.base_seed,
+        m.trials,
+        m.repeats,
+        m.experiments.join(", "),
+        m.command()
+    );
+    let _ = writeln!(
+        out,
+        "Trials in this data set: {} STL (8 antigens), {} STL (9 antigens), {} GA runs.\n",
+        ds.stl
+            .iter()
+            .filter(|r| r.experiment == Experiment::Stl)
+            .count(),
+        ds.stl
+            .iter()
+            .filter(|r| r.experiment == Experiment::Nine)
+            .count(),
+        ds.ltl.len()
+    );
+    if !m.seeds.is_empty() {
+        let _ = writeln!(out, "Behaviour sets of the seeded systems:\n");
+        for (k, v) in &m.seeds {
+            let _ = writeln!(out, "* `{k}`: {v}");
+        }
+        let _ = writeln!(out);
+    }
+    let _ = writeln!(
+        out,
+        "Conventions. Statistics: two-tailed Student's t-tests (pooled variance, the paper's \
+         \"standard\" test); \"confidence\" = (1 − p)·100 as in Tables 7 and 9; **bold** = \
+         significant at the paper's 99 % level. Our numbers come first, the paper's follow in \
+         parentheses. ˢT and ˢC are capped at 4000 s and 100 in the means and in eq 14 \
+         (ˢq = (ˢT + 8 ˢC)/2), as the paper's Table 8 does; a run continues past 100 collisions \
+         until it finds the target or reaches 4000 s, so Table 10 can count both causes. The \
+         paper's \"Real World\" column is compared with our simulated `pen`. In Table 9 a † \
+         marks a difference in the opposite direction (the first system is worse).\n"
+    );
+
+    let verdicts = verdicts(ds);
+    let _ = writeln!(out, "## Verdicts\n");
+    for v in &verdicts {
+        let _ = writeln!(out, "* **{}** — {}: {}. {}", v.0, v.1, v.2.label(), v.3);
+    }
+    let _ = writeln!(out);
+
+    if !ds.ltl.is_empty() {
+        ltl_section(&mut out, ds);
+    }
+    if ds.stl.iter().any(|r| r.experiment == Experiment::Stl) {
+        stl_section(&mut out, ds, Experiment::Stl);
+    }
+    if ds.stl.iter().any(|r| r.experiment == Experiment::Nine) {
+        stl_section(&mut out, ds, Experiment::Nine);
+        nine_vs_eight(&mut out, ds);
+    }
+    differences(&mut out, ds);
+    out
+}
+
+fn ltl_values(ds: &Dataset, world: &str, scheme: Scheme, f: fn(&LtlRow) -> f64) -> Vec<f64> {
+    ds.ltl
+        .iter()
+        .filter(|r| r.world == world && r.scheme == scheme)
+        .map(f)
+        .collect()
+}
+
+type LtlMetric = (
+    &'static str,
+    fn(&LtlRow) -> f64,
+    fn(&paper::LtlMeans) -> f64,
+);
+
+const LTL_METRICS: [LtlMetric; 4] = [
+    ("τ (sim s)", |r| r.tau_sim_s, |p| p.tau_s),
+    ("ᴸq", |r| r.lq, |p| p.lq),
+    ("Z_U (%)", |r| 100.0 * r.z_u, |p| p.z_u_pct),
+    ("Z_S (%)", |r| 100.0 * r.z_s, |p| p.z_s_pct),
+];
+
+fn ltl_section(out: &mut String, ds: &Dataset) {
+    let _ = writeln!(out, "## Long-term learning (Tables 6 and 7)\n");
+    let _ = writeln!(
+        out,
+        "τ is the GA's convergence time. Ours is given as simulated time (the sum of all \
+         evaluation runs, as Webots ran them one after another) and as our wall time; the \
+         paper's τ is Webots wall time at about 200× (World 1) and 100× (World 2) real time, so \
+         paper τ × 200 (× 100) is its simulated time. ᴸq = half of eq 2 with ρ = 8 (lower is \
+         better); Z_U, Z_S = eq 13 diversity (100 % = random).\n"
+    );
+    for (wi, world) in crate::plan::LTL_WORLDS.iter().enumerate() {
+        let _ = writeln!(out, "### Table 6, {world}: means over repeats\n");
+        let _ = writeln!(
+            out,
+            "| Scheme | n | generations | τ sim (s) | τ wall (s) | τ paper (s) | ᴸq | Z_U (%) | Z_S (%) |\n|---|---|---|---|---|---|---|---|---|"
+        );
+        for (si, scheme) in Scheme::TABLE6.iter().enumerate() {
+            let p = if wi == 0 {
+                paper::TABLE6[si].1
+            } else {
+                paper::TABLE6[si].2
+            };
+            let n = ltl_values(ds, world, *scheme, |r| r.lq).len();
+            if n == 0 {
+                continue;
+            }
+            let g = mean(&ltl_values(ds, world, *scheme, |r| {
+                f64::from(r.generations)
+            }));
+            let _ = writeln!(
+                out,
+                "| {} | {n} | {:.1} | {:.0} | {:.2} | {} | {} ({}) | {:.0} ({}) | {:.0} ({}) |",
+                scheme.label(),
+                g,
+                mean(&ltl_values(ds, world, *scheme, |r| r.tau_sim_s)),
+                mean(&ltl_values(ds, world, *scheme, |r| r.tau_wall_s)),
+                p.tau_s,
+                fmt_num(mean(&ltl_values(ds, world, *scheme, |r| r.lq))),
+                p.lq,
+                mean(&ltl_values(ds, world, *scheme, |r| 100.0 * r.z_u)),
+                p.z_u_pct,
+                mean(&ltl_values(ds, world, *scheme, |r| 100.0 * r.z_s)),
+                p.z_s_pct,
+            );
+        }
+        let _ = writeln!(out);
+        let _ = writeln!(
+            out,
+            "### Table 7, {world}: confidence (%) single vs five populations, ours (paper)\n"
+        );
+        let _ = writeln!(
+            out,
+            "| Single | Five | τ | ᴸq | Z_U | Z_S |\n|---|---|---|---|---|---|"
+        );
+        for (single, multi, w1, w2) in paper::TABLE7 {
+            let (Ok(a), Ok(b)) = (single.parse::<Scheme>(), multi.parse::<Scheme>()) else {
+                continue;
+            };
+            let pv = if wi == 0 { w1 } else { w2 };
+            let mut cells = Vec::new();
+            for (k, (_, f, _)) in LTL_METRICS.iter().enumerate() {
+                let t = t_test(
+                    &ltl_values(ds, world, a, *f),
+                    &ltl_values(ds, world, b, *f),
+                    TTestKind::Student,
+                );
+                cells.push(format!("{} ({})", fmt_conf(t), paper_conf(Some(pv[k]))));
+            }
+            let _ = writeln!(out, "| {single} | {multi} | {} |", cells.join(" | "));
+        }
+        let _ = writeln!(out);
+        let _ = writeln!(
+            out,
+            "![GA convergence, {world}](ga_convergence_{world}.png)\n\n*Figure: best (solid) and \
+             mean (faint) absolute fitness per generation of repeat 0 of each scheme in {world}; \
+             colours: 25 red, 40 orange, 50 yellow, 5x5 blue, 5x8 cyan, 5x10 green. Lower is \
+             better.*\n"
+        );
+    }
+}
+
+fn stl_section(out: &mut String, ds: &Dataset, e: Experiment) {
+    let caps = Caps::default();
+    let nine = e == Experiment::Nine;
+    let title = if nine {
+        "## Short-term learning with nine antigens (§6.6, Tables 11 and 12)\n\nThe paper gives no \
+         table for nine antigens; the paper columns below are its eight-antigen Table 8–10 \
+         values, for orientation.\n"
+    } else {
+        "## Short-term learning (Tables 8–10)\n"
+    };
+    let _ = writeln!(out, "{title}");
+    let rows = stl_rows(e);
+    for (w, wname) in STL_WORLDS.iter().zip(paper::STL_WORLDS.iter().map(|x| x.1)) {
+        let col = paper::stl_world_column(w).unwrap_or(0);
+        let _ = writeln!(
+            out,
+            "### Table 8 ({}), {w} — paper: {wname}: mean ˢC, ˢT, ˢq, ours (paper)\n",
+            e.name()
+        );
+        let _ = writeln!(
+            out,
+            "| System | Set | n | ˢC | ˢT (s) | ˢq | sd ˢq | contacts | idiotypic difference rate |\n|---|---|---|---|---|---|---|---|---|"
+        );
+        for &(sys, set) in &rows {
+            let cr = cell_rows(&ds.stl, e, sys, set, w);
+            if cr.is_empty() {
+                continue;
+            }
+            let p = paper::table8(sys.label(), set.label()).and_then(|v| v[col]);
+            let mut cells = Vec::new();
+            for metric in Metric::ALL {
+                let v = cell_values(&ds.stl, e, sys, set, w, metric);
+                let pv = p.map(|p| fmt_num(metric.paper(&p))).unwrap_or("–".into());
+                cells.push(format!("{} ({pv})", fmt_num(mean(&v))));
+            }
+            let q = cell_values(&ds.stl, e, sys, set, w, Metric::Q);
+            let contacts: Vec<f64> = cr.iter().map(|r| f64::from(r.contacts)).collect();
+            let diff: Vec<f64> = cr.iter().map(|r| 100.0 * r.difference_rate).collect();
+            let _ = writeln!(
+                out,
+                "| {} | {} | {} | {} | {} | {:.1} | {:.1} % |",
+                sys.label(),
+                set.label(),
+                cr.len(),
+                cells.join(" | "),
+                fmt_num(std_dev(&q)),
+                mean(&contacts),
+                mean(&diff)
+            );
+        }
+        let _ = writeln!(out);
+    }
+    for metric in Metric::ALL {
+        let file = format!("box_{}_{}.png", e.name(), metric_file(metric));
+        let _ = writeln!(
+            out,
+            "![{} per system and world]({file})\n\n*Figure: box plots (min, quartiles, median, \
+             max) of {} per trial; one panel per world (left to right: world3, world4, pen); \
+             boxes left to right in the table order ({}).*\n",
+            metric.label(),
+            metric.label(),
+            rows.iter()
+                .map(|(s, k)| {
+                    if *k == SetId::None {
+                        s.label().to_string()
+                    } else {
+                        format!("{} {}", s.label(), k.label())
+                    }
+                })
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+
+    let _ = writeln!(
+        out,
+        "### Table 9 ({}): confidence (%) of the pairwise differences, ours (paper)\n",
+        e.name()
+    );
+    let mut header = "| A | B | Set |".to_string();
+    let mut rule = "|---|---|---|".to_string();
+    for w in STL_WORLDS {
+        for metric in Metric::ALL {
+            let _ = write!(header, " {w} {} |", metric.label());
+            rule.push_str("---|");
+        }
+    }
+    let _ = writeln!(out, "{header}\n{rule}");
+    for (a, sa, b, sb) in table9_pairs(e) {
+        let set = pair_set(sa, sb);
+        let p = paper::table9(a.label(), b.label(), set.label());
+        let mut cells = Vec::new();
+        for w in STL_WORLDS {
+            let col = paper::stl_world_column(w).unwrap_or(0);
+            for (k, metric) in Metric::ALL.iter().enumerate() {
+                let va = cell_values(&ds.stl, e, a, sa, w, *metric);
+                let vb = cell_values(&ds.stl, e, b, sb, w, *metric);
+                let t = t_test(&va, &vb, TTestKind::Student);
+                let dagger = if !va.is_empty() && !vb.is_empty() && mean(&va) > mean(&vb) {
+                    "†"
+                } else {
+                    ""
+                };
+                let pc = p.and_then(|v| v[col]).map(|v| v[k]);
+                cells.push(format!("{}{dagger} ({})", fmt_conf(t), paper_conf(pc)));
+            }
+        }
+        let _ = writeln!(
+            out,
+            "| {} | {} | {} | {} |",
+            a.label(),
+            b.label(),
+            set.label(),
+            cells.join(" | ")
+        );
+    }
+    let _ = writeln!(out);
+
+    let _ = writeln!(
+        out,
+        "### Table 10 ({}): failure rates (%) by collisions, by time, total, ours (paper)\n",
+        e.name()
+    );
+    let mut header = "| System | Set |".to_string();
+    let mut rule = "|---|---|".to_string();
+    for w in STL_WORLDS.iter().chain(["mean"].iter()) {
+        let _ = write!(header, " {w} ˢC | {w} ˢT | {w} total |");
+        rule.push_str("---|---|---|");
+    }
+    let _ = writeln!(out, "{header}\n{rule}");
+    for &(sys, set) in &rows {
+        let p = paper::table10(sys.label(), set.label());
+        let mut cells = Vec::new();
+        let mut sums = [0.0f64; 3];
+        let mut worlds = 0.0;
+        for w in STL_WORLDS {
+            let col = paper::stl_world_column(w).unwrap_or(0);
+            let cr = cell_rows(&ds.stl, e, sys, set, w);
+            let rates = failure_rates(&cr, &caps);
+            if let Some(r) = rates {
+                worlds += 1.0;
+                for k in 0..3 {
+                    sums[k] += r[k];
+                }
+            }
+            for k in 0..3 {
+                let ours = rates.map(|r| format!("{:.0}", r[k])).unwrap_or("–".into());
+                let pv = p
+                    .and_then(|v| v[col])
+                    .map(|v| format!("{}", v[k]))
+                    .unwrap_or("–".into());
+                cells.push(format!("{ours} ({pv})"));
+            }
+        }
+        for k in 0..3 {
+            let ours = if worlds > 0.0 {
+                format!("{:.0}", sums[k] / worlds)
+            } else {
+                "–".into()
+            };
+            let pv = p
+                .and_then(|v| v[3])
+                .map(|v| format!("{}", v[k]))
+                .unwrap_or("–".into());
+            cells.push(format!("{ours} ({pv})"));
+        }
+        let _ = writeln!(
+            out,
+            "| {} | {} | {} |",
+            sys.label(),
+            set.label(),
+            cells.join(" | ")
+        );
+    }
+    let _ = writeln!(out);
+}
+
+fn metric_file(m: Metric) -> &'static str {
+    match m {
+        Metric::C => "C",
+        Metric::T => "T",
+        Metric::Q => "q",
+    }
+}
+
+/// Failure rates in percent: [by collisions, by time, total]; `None` for no trials.
+pub fn failure_rates(rows: &[&StlRow], caps: &Caps) -> Option<[f64; 3]> {
+    if rows.is_empty() {
+        return None;
+    }
+    let n = rows.len() as f64;
+    let pct = |k: usize| 100.0 * k as f64 / n;
+    Some([
+        pct(rows.iter().filter(|r| r.fail_collisions(caps)).count()),
+        pct(rows.iter().filter(|r| r.fail_time(caps)).count()),
+        pct(rows.iter().filter(|r| r.failed(caps)).count()),
+    ])
+}
+
+fn nine_vs_eight(out: &mut String, ds: &Dataset) {
+    let _ = writeln!(
+        out,
+        "### Eight vs nine antigens (§6.6): means 8 → 9 and confidence of the difference\n"
+    );
+    let _ = writeln!(
+        out,
+        "| System | Set | World | ˢC | ˢT | ˢq |\n|---|---|---|---|---|---|"
+    );
+    for (sys, set) in stl_rows(Experiment::Nine) {
+        for w in STL_WORLDS {
+            let mut cells = Vec::new();
+            for metric in Metric::ALL {
+                let a = cell_values(&ds.stl, Experiment::Stl, sys, set, w, metric);
+                let b = cell_values(&ds.stl, Experiment::Nine, sys, set, w, metric);
+                let t = t_test(&a, &b, TTestKind::Student);
+                cells.push(format!(
+                    "{} → {} ({})",
+                    fmt_num(mean(&a)),
+                    fmt_num(mean(&b)),
+                    fmt_conf(t)
+                ));
+            }
+            let _ = writeln!(
+                out,
+                "| {} | {} | {w} | {} |",
+                sys.label(),
+                set.label(),
+                cells.join(" | ")
+            );
+        }
+    }
+    let _ = writeln!(
+        out,
+        "\nThe paper's qualitative findings for nine antigens (it gives no table), to check \
+         against the tables above:\n"
+    );
+    for f in paper::NINE_ANTIGEN_FINDINGS {
+        let _ = writeln!(out, "* {f}");
+    }
+    let _ = writeln!(out);
+}
+
+/// The comparisons deciding H1, H2 and H4, and the H3 evidence.
+fn verdicts(ds: &Dataset) -> Vec<(&'static str, &'static str, Verdict, String)> {
+    let e = Experiment::Stl;
+    let mut v = Vec::new();
+    // H1: seeded (SIE, SRL) vs unseeded (UIE, URL; R1, R2), every world and metric.
+    let mut h1 = Vec::new();
+    let mut h1_sie = Vec::new();
+    for seeded in [SystemId::Sie, SystemId::Srl] {
+        for un in [SystemId::Uie, SystemId::Url] {
+            for set in [SetId::R1, SetId::R2] {
+                for w in STL_WORLDS {
+                    for metric in Metric::ALL {
+                        let a = cell_values(&ds.stl, e, seeded, SetId::None, w, metric);
+                        let b = cell_values(&ds.stl, e, un, set, w, metric);
+                        if let Some(c) = compare(
+                            format!(
+                                "{} vs {} {} {w} {}",
+                                seeded.label(),
+                                un.label(),
+                                set.label(),
+                                metric.label()
+                            ),
+                            &a,
+                            &b,
+                        ) {
+                            if seeded == SystemId::Sie {
+                                h1_sie.push(c.clone());
+                            }
+                            h1.push(c);
+                        }
+                    }
+                }
+            }
+        }
+    }
+    let t1 = Tally::of(&h1);
+    let ts = Tally::of(&h1_sie);
+    v.push((
+        "H1",
+        "seeded STL systems outperform unseeded ones",
+        t1.verdict(),
+        format!(
+            "SIE and SRL vs UIE and URL (R1, R2), ˢC/ˢT/ˢq in each world: {}. SIE alone: {}.",
+            t1.describe(),
+            ts.describe()
+        ),
+    ));
+    // H2: SIE vs SRL.
+    let mut h2 = Vec::new();
+    for w in STL_WORLDS {
+        for metric in Metric::ALL {
+            let a = cell_values(&ds.stl, e, SystemId::Sie, SetId::None, w, metric);
+            let b = cell_values(&ds.stl, e, SystemId::Srl, SetId::None, w, metric);
+            if let Some(c) = compare(format!("SIE vs SRL {w} {}", metric.label()), &a, &b) {
+                h2.push(c);
+            }
+        }
+    }
+    let t2 = Tally::of(&h2);
+    let detail2: Vec<String> = h2
+        .iter()
+        .map(|c| {
+            format!(
+                "{}: {} vs {} ({})",
+                c.what,
+                fmt_num(c.mean_a),
+                fmt_num(c.mean_b),
+                fmt_conf(c.test)
+            )
+        })
+        .collect();
+    v.push((
+        "H2",
+        "seeded systems with idiotypic effects outperform seeded RL-only systems",
+        t2.verdict(),
+        format!("SIE vs SRL: {}. {}.", t2.describe(), detail2.join("; ")),
+    ));
+    // H3: replacement not needed with diverse seeds: SIE (no replacement) fails no run and
+    // fails no more than any system (the unseeded ones replace antibodies).
+    let caps = Caps::default();
+    let mut sie_total = Vec::new();
+    let mut others_min = f64::INFINITY;
+    let mut text = Vec::new();
+    for w in STL_WORLDS {
+        if let Some(r) = failure_rates(&cell_rows(&ds.stl, e, SystemId::Sie, SetId::None, w), &caps)
+        {
+            sie_total.push(r[2]);
+            text.push(format!("SIE fails {:.0} % in {w}", r[2]));
+        }
+        for (sys, set) in stl_rows(e) {
+            if sys == SystemId::Sie {
+                continue;
+            }
+            if let Some(r) = failure_rates(&cell_rows(&ds.stl, e, sys, set, w), &caps) {
+                others_min = others_min.min(r[2]);
+            }
+        }
+    }
+    let h3 = if sie_total.is_empty() {
+        Verdict::NoData
+    } else if sie_total.iter().all(|x| *x == 0.0) {
+        Verdict::Supported
+    } else if sie_total.iter().all(|x| *x <= others_min) {
+        Verdict::PartlySupported
+    } else {
+        Verdict::NotSupported
+    };
+    let mut z = String::new();
+    if !ds.meta.seeds.is_empty() {
+        z = " Seeds: see the behaviour-set provenance above.".into();
+    }
+    v.push((
+        "H3",
+        "with diverse LTL behaviours, antibody replacement is not needed in the STL (evidence: \
+         the seeded idiotypic system, which never replaces, has a 0 % failure rate)",
+        h3,
+        format!(
+            "{}; the lowest total failure rate of any other system in any world is {}.{z}",
+            text.join(", "),
+            if others_min.is_finite() {
+                format!("{others_min:.0} %")
+            } else {
+                "–".into()
+            }
+        ),
+    ));
+    // H4: nine antigens better than eight, per system, world, metric.
+    let mut h4 = Vec::new();
+    for (sys, set) in stl_rows(Experiment::Nine) {
+        for w in STL_WORLDS {
+            for metric in Metric::ALL {
+                let nine = cell_values(&ds.stl, Experiment::Nine, sys, set, w, metric);
+                let eight = cell_values(&ds.stl, Experiment::Stl, sys, set, w, metric);
+                if let Some(c) = compare(
+                    format!("{} {} {w} {}", sys.label(), set.label(), metric.label()),
+                    &nine,
+                    &eight,
+                ) {
+                    h4.push(c);
+                }
+            }
+        }
+    }
+    let t4 = Tally::of(&h4);
+    let sie4: Vec<Comparison> = h4
+        .iter()
+        .filter(|c| c.what.starts_with("SIE"))
+        .cloned()
+        .collect();
+    v.push((
+        "H4",
+        "task performance improves with nine antigens instead of eight",
+        t4.verdict(),
+        format!(
+            "nine vs eight for SIE, SRL, UIE R1, URL R1, ˢC/ˢT/ˢq in each world: {}. SIE alone: {}.",
+            t4.describe(),
+            Tally::of(&sie4).describe()
+        ),
+    ));
+    v.push((
+        "Rule",
+        "how a verdict is reached",
+        Verdict::NoData,
+        "supported = every comparison's mean favours the hypothesis and at least half are \
+         significant at 99 %; not supported = some comparison is significantly against it or \
+         none is significantly for it; partly supported otherwise. H3: supported when SIE fails \
+         no run in any world, partly when its failure rate is never above any other system's."
+            .into(),
+    ));
+    v
+}
+
+/// Where our results differ from the paper's, with the likely reasons.
+fn differences(out: &mut String, ds: &Dataset) {
+    let _ = writeln!(out, "## Where our results differ from the paper's\n");
+    let mut items: Vec<String> = Vec::new();
+    let e = Experiment::Stl;
+    // Ranking of SIE among the systems, per world and metric.
+    for w in STL_WORLDS {
+        let col = paper::stl_world_column(w).unwrap_or(0);
+        for metric in Metric::ALL {
+            let mut ours: Vec<(String, f64)> = Vec::new();
+            let mut theirs: Vec<(String, f64)> = Vec::new();
+            for (sys, set) in stl_rows(e) {
+                let v = cell_values(&ds.stl, e, sys, set, w, metric);
+                let p = paper::table8(sys.label(), set.label()).and_then(|r| r[col]);
+                if v.is_empty() {
+                    continue;
+                }
+                let name = if set == SetId::None {
+                    sys.label().to_string()
+                } else {
+                    format!("{} {}", sys.label(), set.label())
+                };
+                ours.push((name.clone(), mean(&v)));
+                if let Some(p) = p {
+                    theirs.push((name, metric.paper(&p)));
+                }
+            }
+            let best = |v: &[(String, f64)]| {
+                v.iter()
+                    .min_by(|a, b| a.1.total_cmp(&b.1))
+                    .map(|x| x.0.clone())
+            };
+            let pmin = theirs.iter().map(|x| x.1).fold(f64::INFINITY, f64::min);
+            if let (Some(o), Some(t)) = (best(&ours), best(&theirs))
+                && theirs.iter().find(|x| x.0 == o).map(|x| x.1) != Some(pmin)
+            {
+                items.push(format!(
+                    "{w} {}: the best system is {o} in our data, {t} in the paper's.",
+                    metric.label()
+                ));
+            }
+        }
+    }
+    // Significance disagreements in Table 9.
+    let mut flips = Vec::new();
+    for (a, sa, b, sb) in table9_pairs(e) {
+        let set = pair_set(sa, sb);
+        let Some(p) = paper::table9(a.label(), b.label(), set.label()) else {
+            continue;
+        };
+        for w in STL_WORLDS {
+            let col = paper::stl_world_column(w).unwrap_or(0);
+            let Some(pw) = p[col] else { continue };
+            for (k, metric) in Metric::ALL.iter().enumerate() {
+                let va = cell_values(&ds.stl, e, a, sa, w, *metric);
+                let vb = cell_values(&ds.stl, e, b, sb, w, *metric);
+                let Some(t) = t_test(&va, &vb, TTestKind::Student) else {
+                    continue;
+                };
+                let ours = t.significant_at(SIGNIFICANCE_PCT);
+                let theirs = pw[k] >= SIGNIFICANCE_PCT;
+                if ours != theirs || (ours && mean(&va) > mean(&vb)) {
+                    flips.push(format!(
+                        "{} vs {} {} {w} {}: ours {:.1}{} vs paper {}",
+                        a.label(),
+                        b.label(),
+                        set.label(),
+                        metric.label(),
+                        t.confidence_pct(),
+                        if mean(&va) > mean(&vb) {
+                            " (first worse)"
+                        } else {
+                            ""
+                        },
+                        pw[k]
+                    ));
+                }
+            }
+        }
+    }
+    if !flips.is_empty() {
+        items.push(format!(
+            "Table 9: {} of the paper's significance calls come out differently at 99 % — {}.",
+            flips.len(),
+            flips.join("; ")
+        ));
+    }
+    // Failure-rate differences of more than 15 points.
+    let caps = Caps::default();
+    for (sys, set) in stl_rows(e) {
+        for w in STL_WORLDS {
+            let col = paper::stl_world_column(w).unwrap_or(0);
+            let Some(ours) = failure_rates(&cell_rows(&ds.stl, e, sys, set, w), &caps) else {
+                continue;
+            };
+            let Some(p) = paper::table10(sys.label(), set.label()).and_then(|v| v[col]) else {
+                continue;
+            };
+            if (ours[2] - p[2]).abs() > 15.0 {
+                items.push(format!(
+                    "Table 10 {} {} {w}: total failure rate {:.0} % vs the paper's {} %.",
+                    sys.label(),
+                    set.label(),
+                    ours[2],
+                    p[2]
+                ));
+            }
+        }
+    }
+    // Task-time scale.
+    let mut ratios = Vec::new();
+    for (sys, set) in stl_rows(e) {
+        for w in STL_WORLDS {
+            let col = paper::stl_world_column(w).unwrap_or(0);
+            let v = cell_values(&ds.stl, e, sys, set, w, Metric::T);
+            if let (false, Some(p)) = (
+                v.is_empty(),
+                paper::table8(sys.label(), set.label()).and_then(|r| r[col]),
+            ) {
+                ratios.push(mean(&v) / p.t);
+            }
+        }
+    }
+    if !ratios.is_empty() {
+        let r = mean(&ratios);
+        if !(0.67..=1.5).contains(&r) {
+            items.push(format!(
+                "Scale: our mean ˢT is on average {r:.2}× the paper's (over all systems and worlds)."
+            ));
+        }
+    }
+    if items.is_empty() {
+        let _ = writeln!(
+            out,
+            "No difference beyond the rules below was detected (best system per world and \
+             metric, Table 9 significance at 99 %, Table 10 totals within 15 points, ˢT within \
+             a factor 1.5).\n"
+        );
+    } else {
+        for i in &items {
+            let _ = writeln!(out, "* {i}");
+        }
+        let _ = writeln!(out);
+    }
+    let _ = writeln!(
+        out,
+        "Likely reasons, in order of weight:\n\n\
+         1. **Worlds.** The paper's worlds exist only as figures; ours are the parametric \
+         layouts of algorithm-notes §8.2 (1.5 m arena, four pillars, 0.06 m target; World 4 with \
+         six extra obstacles; a 1.26 m pen with three obstacles and a wanderer). Arena size, \
+         clutter and target size set ˢT and ˢC directly.\n\
+         2. **Simulator.** Our kinematic 2D simulator with the Webots IR table and a 15 × 3 \
+         camera is not Webots 5, and the pen is simulated, not the real pen, so the paper's \
+         sim-to-real gap (much worse real-world results for every system but SIE) cannot \
+         appear in our `pen` column.\n\
+         3. **Seeds.** The seeded systems use behaviours our GA evolved in our World 1 with the \
+         §6.4 reduced limits; their quality depends on every LTL rule the paper leaves open \
+         (algorithm-notes §5).\n\
+         4. **Open rules.** RL scores where the paper is silent (algorithm-notes §2), the HDC's \
+         parameters (§7), the unseeded systems' random sets (drawn within Table 2 limits), the \
+         wheel-speed semantics (§3.2) — each is a [PROPOSED] default.\n\
+         5. **Sampling.** 30 trials per cell (as the paper): confidence levels near 99 % flip \
+         with the seed.\n"
+    );
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::record::TrialEnd;
+
+    fn row(
+        e: Experiment,
+        system: SystemId,
+        set: SetId,
+        world: &'static str,
+        trial: u32,
+        t_s: f64,
+        collisions: u32,
+    ) -> StlRow {
+        StlRow {
+            experiment: e,
+            system,
+            set,
+            world,
+            trial,
+            seed: u64::from(trial),
+            layout_seed: 0,
+            set_digest: "-".into(),
+            end: if t_s >= 4000.0 {
+                TrialEnd::TimeCap
+            } else {
+                TrialEnd::Found
+            },
+            t_s,
+            collisions,
+            contacts: collisions,
+            cycles: (t_s / 0.192) as u64,
+            difference_rate: 0.2,
+        }
+    }
+
+    /// A small fixed data set: 4 trials per cell, SIE clearly best, SRL second, unseeded
+    /// worst, nine antigens no different.
+    pub(crate) fn fixed() -> Dataset {
+        let mut stl = Vec::new();
+        for e in [Experiment::Stl, Experiment::Nine] {
+            for (sys, set) in stl_rows(e) {
+                let (t, c) = match sys {
+                    SystemId::Sie => (500.0, 1),
+                    SystemId::Srl => (1200.0, 6),
+                    SystemId::Hdc => (1300.0, 2),
+                    _ => (2000.0, 40),
+                };
+                for w in STL_WORLDS {
+                    for i in 0..4u32 {
+                        let jitter = f64::from(i) * 10.0;
+                        let tt = if sys == SystemId::Url && i == 3 {
+                            4000.5
+                        } else {
+                            t + jitter
+                        };
+                        let cc = if sys == SystemId::Uie && i == 3 {
+                            150
+                        } else {
+                            c + i
+                        };
+                        stl.push(row(e, sys, set, w, i, tt, cc));
+                    }
+                }
+            }
+        }
+        Dataset {
+            meta: Meta {
+                base_seed: 1,
+                experiments: vec!["stl".into(), "nine".into()],
+                trials: 4,
+                repeats: 0,
+                seeds: BTreeMap::new(),
+            },
+            stl,
+            ltl: vec![],
+            history: vec![],
+        }
+    }
+
+    #[test]
+    fn report_on_a_fixed_data_set() {
+        let ds = fixed();
+        let r = render(&ds);
+        // Table 8 row for SIE in world3: mean T = 515, C = 2.5, q = (515 + 20)/2 = 267.5.
+        assert!(
+            r.contains("| SIE | - | 4 | 2.5 (1.0) | 515 (562) | 268 (284) |"),
+            "{r}"
+        );
+        // UIE R1: one run with 150 collisions → capped at 100 and a collision failure.
+        assert!(
+            r.contains("| UIE | R1 | 25 (23) | 0 (17) | 25 (30) |"),
+            "{r}"
+        );
+        // URL R1: one run past 4000 s → a time failure.
+        assert!(
+            r.contains("| URL | R1 | 0 (43) | 25 (30) | 25 (57) |"),
+            "{r}"
+        );
+        assert!(
+            r.contains("* **H1** — seeded STL systems outperform unseeded ones: **supported**"),
+            "{r}"
+        );
+        assert!(r.contains("* **H2** — seeded systems with idiotypic effects outperform seeded RL-only systems: **supported**"), "{r}");
+        assert!(
+            r.contains("* **H3**") && r.contains("**supported**. SIE fails 0 % in world3"),
+            "{r}"
+        );
+        // Nine identical to eight: no significant difference anywhere → H4 not supported.
+        assert!(r.contains("* **H4** — task performance improves with nine antigens instead of eight: **not supported**"), "{r}");
+        assert!(r.contains("## Where our results differ from the paper's"));
+        // Deterministic.
+        assert_eq!(r, render(&ds));
+    }
+
+    #[test]
+    fn verdict_rule() {
+        let c = |a: f64, b: f64, p: f64| Comparison {
+            what: String::new(),
+            mean_a: a,
+            mean_b: b,
+            test: Some(TTest { t: 0.0, df: 1.0, p }),
+        };
+        assert_eq!(
+            Tally::of(&[c(1., 2., 0.001), c(1., 2., 0.5)]).verdict(),
+            Verdict::Supported
+        );
+        assert_eq!(
+            Tally::of(&[c(1., 2., 0.001), c(3., 2., 0.5), c(1., 2., 0.5)]).verdict(),
+            Verdict::PartlySupported
+        );
+        assert_eq!(
+            Tally::of(&[c(1., 2., 0.001), c(3., 2., 0.001)]).verdict(),
+            Verdict::NotSupported
+        );
+        assert_eq!(
+            Tally::of(&[c(1., 2., 0.5)]).verdict(),
+            Verdict::NotSupported
+        );
+        assert_eq!(Tally::of(&[]).verdict(), Verdict::NoData);
+    }
+
+    #[test]
+    fn table9_pairs_follow_the_paper() {
+        let p: Vec<String> = table9_pairs(Experiment::Stl)
+            .iter()
+            .map(|(a, sa, b, sb)| {
+                format!("{} {} {}", a.label(), b.label(), pair_set(*sa, *sb).label())
+            })
+            .collect();
+        let paper: Vec<String> = paper::TABLE9
+            .iter()
+            .map(|(a, b, s, _)| format!("{a} {b} {s}"))
+            .collect();
+        assert_eq!(p, paper);
+        assert_eq!(table9_pairs(Experiment::Nine).len(), 6);
+    }
+}
