@@ -372,8 +372,9 @@ pub fn relative_fitness(f: &[f64]) -> Vec<f64> {
 }
 
 impl IdiotypicNetwork {
-    /// Build from explicit parts (the antibodies `[set][antigen]` and `P`); σ_j0 is taken
-    /// from `p`, the idiotope drawn with `rng`, every antibody gets the initial clones.
+    /// Build from explicit parts (the antibodies `[set][antigen]` and `P`); `P` is clamped to
+    /// `[p_min, p_max]`, σ_j0 taken from it, the idiotope drawn with `rng`, and every antibody
+    /// gets the initial clones.
     pub fn from_parts<R: Rng + ?Sized>(
         cfg: AisConfig,
         system: System,
@@ -397,6 +398,9 @@ impl IdiotypicNetwork {
         if let Some(x) = p.iter().find(|x| !x.is_finite()) {
             return Err(AisError::State(format!("paratope value {x} is not finite")));
         }
+        let (lo, hi) = (cfg.p_min, cfg.p_max);
+        let mut p = p;
+        p.apply(|x| *x = x.clamp(lo, hi));
         let sigma0 = column_means(&p);
         let mut net = IdiotypicNetwork {
             n: DMatrix::from_element(v, y, cfg.initial_clones),
@@ -414,7 +418,6 @@ impl IdiotypicNetwork {
             s2: vec![0.0; v],
             counters: Counters::default(),
         };
-        net.clamp_all();
         net.update_concentrations();
         net.refresh_idiotope(rng);
         Ok(net)
@@ -521,6 +524,16 @@ impl IdiotypicNetwork {
         };
         if snap.antibodies.iter().any(|r| r.len() != y) {
             return bad(format!("antibodies: expected {v} × {y} antibodies"));
+        }
+        // Table 2 bounds every limit set (seeded antibodies obey their file's limits, new
+        // random ones `snap.limits`)
+        let limits = AntibodyLimits::table2();
+        for (i, row) in snap.antibodies.iter().enumerate() {
+            for (j, a) in row.iter().enumerate() {
+                a.validate(&limits).map_err(|e| {
+                    AisError::State(format!("antibodies[{i}][{j}].{}: {e}", e.attr()))
+                })?;
+            }
         }
         let p = rows_ok("paratope", &snap.paratope)?;
         let n = rows_ok("clones", &snap.clones)?;
@@ -699,11 +712,6 @@ impl IdiotypicNetwork {
         }
     }
 
-    fn clamp_all(&mut self) {
-        let (lo, hi) = (self.cfg.p_min, self.cfg.p_max);
-        self.p.apply(|x| *x = x.clamp(lo, hi));
-    }
-
     fn clamp_column(&mut self, j: usize) {
         let (lo, hi) = (self.cfg.p_min, self.cfg.p_max);
         self.p.column_mut(j).apply(|x| *x = x.clamp(lo, hi));
@@ -747,25 +755,33 @@ impl IdiotypicNetwork {
         }
     }
 
+    /// `(ε_im, δ_im)` of set `i` when set `n` is the first-stage winner: stimulation
+    /// `k1 Σ_j (1 − P_ij) I_nj C_ij C_nj` (eq 9) and suppression `k2 Σ_j P_nj I_ij C_ij C_nj`
+    /// (eq 10) with the current P, I and C. Zero for `i = n` when `self_interaction` is off.
+    /// (Neither depends on the antigen `m`.)
+    pub fn stimulation_suppression(&self, i: usize, n: usize) -> (f64, f64) {
+        if i == n && !self.cfg.self_interaction {
+            return (0.0, 0.0);
+        }
+        let (mut eps, mut del) = (0.0, 0.0);
+        for j in 0..self.p.ncols() {
+            let cc = self.c[(i, j)] * self.c[(n, j)];
+            eps += (1.0 - self.p[(i, j)]) * self.idiotope[(n, j)] * cc; // eq 9
+            del += self.p[(n, j)] * self.idiotope[(i, j)] * cc; // eq 10
+        }
+        (self.cfg.k1 * eps, self.cfg.k2 * del)
+    }
+
     /// Stages two and three (eqs 9–12) for antigen `m` with first-stage winner set `n`;
     /// returns β's set.
     fn idiotypic_stage(&mut self, m: usize, n: usize) -> usize {
-        let (v, y) = self.p.shape();
-        let cfg = &self.cfg;
+        let v = self.p.nrows();
         for i in 0..v {
-            let mut s2 = self.p[(i, m)];
-            if i != n || cfg.self_interaction {
-                let (mut eps, mut del) = (0.0, 0.0);
-                for j in 0..y {
-                    let cc = self.c[(i, j)] * self.c[(n, j)];
-                    eps += (1.0 - self.p[(i, j)]) * self.idiotope[(n, j)] * cc; // eq 9
-                    del += self.p[(n, j)] * self.idiotope[(i, j)] * cc; // eq 10
-                }
-                s2 += cfg.k1 * eps - cfg.k2 * del; // eq 11
-            }
-            self.s2[i] = s2;
+            let (eps, del) = self.stimulation_suppression(i, n);
+            self.s2[i] = self.p[(i, m)] + eps - del; // eq 11
         }
         for i in 0..v {
+            let cfg = &self.cfg;
             let mut nn = cfg.b * self.s2[i] + self.n[(i, m)] * (1.0 - cfg.k3); // eq 7
             if cfg.clone_floor_enabled {
                 nn = nn.max(cfg.clone_floor);
