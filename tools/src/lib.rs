@@ -8,8 +8,11 @@
 //! * [`report`] — the markdown report with our tables beside the paper's and the verdicts;
 //! * [`plots`] — box plots and GA convergence plots as PNG.
 
+pub mod ltl;
 pub mod paper;
 pub mod plan;
+pub mod plots;
 pub mod record;
 pub mod report;
+pub mod run;
 pub mod stats;

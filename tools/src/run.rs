@@ -1,0 +1,464 @@
+//! Running a sweep (or a shard of one), merging shards, and writing the outputs: the CSVs,
+//! `meta.json`, `report.md` and the PNG plots.
+//!
+//! Trials run in parallel with rayon; each trial builds its own controller and simulator from
+//! seeds derived from its identity ([`crate::plan`]), and results are written in canonical
+//! order, so the output does not depend on the thread count or on sharding.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context, bail};
+use epuck_sim::{Sim, World};
+use epuckd::ais::{IdiotypicNetwork, System};
+use epuckd::antigen::AntigenScheme;
+use epuckd::config::Config;
+use epuckd::controller::{AisController, Controller, HandDesignedController};
+use epuckd::seeds::SeedsFile;
+use epuckd::trial::{TrialSettings, run_stl_trial};
+use indicatif::{ProgressBar, ProgressStyle};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+
+use crate::plan::{
+    Experiment, PlanParams, SetId, Shard, SystemId, TrialSpec, full_plan, name_id, random_set_seed,
+};
+use crate::record::{
+    CsvRow, HistoryRow, LtlRow, StlRow, canonicalise, read_csv, to_csv, write_atomic,
+};
+use crate::report::{Dataset, Meta, render};
+
+/// File names inside an output directory.
+pub mod files {
+    /// STL trials.
+    pub const STL: &str = "stl.csv";
+    /// GA runs.
+    pub const LTL: &str = "ltl.csv";
+    /// GA generations.
+    pub const HISTORY: &str = "ltl_history.csv";
+    /// Run parameters.
+    pub const META: &str = "meta.json";
+    /// The report.
+    pub const REPORT: &str = "report.md";
+}
+
+/// Where the seeded systems' behaviour sets come from.
+#[derive(Debug, Clone)]
+pub struct SeedsSource {
+    /// The seeds file.
+    pub file: SeedsFile,
+    /// For people: path or how it was made.
+    pub origin: String,
+}
+
+impl SeedsSource {
+    /// FNV-1a digest (hex) of the file's canonical JSON.
+    pub fn digest(&self) -> String {
+        format!("{:016x}", name_id(&self.file.to_json_string()))
+    }
+}
+
+/// Everything a run needs besides the output directory.
+#[derive(Debug, Clone)]
+pub struct RunConfig {
+    /// What to run.
+    pub params: PlanParams,
+    /// Which slice.
+    pub shard: Shard,
+    /// Seeds of the eight-antigen seeded systems (required for `stl`).
+    pub seeds_stl: Option<SeedsSource>,
+    /// Seeds of the nine-antigen seeded systems (required for `nine`).
+    pub seeds_nine: Option<SeedsSource>,
+    /// The learning core's knobs (antigen scheme is set per experiment).
+    pub config: Config,
+    /// Trial caps and accounting.
+    pub settings: TrialSettings,
+    /// Show progress bars.
+    pub progress: bool,
+}
+
+/// What a run did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunStats {
+    /// Trials run in this shard.
+    pub trials: usize,
+    /// Wall time in seconds.
+    pub wall_s: f64,
+    /// Simulated seconds of all STL trials.
+    pub sim_s: f64,
+}
+
+fn progress_bar(n: usize, show: bool, what: &str) -> ProgressBar {
+    if !show {
+        return ProgressBar::hidden();
+    }
+    let pb = ProgressBar::new(n as u64);
+    pb.set_style(
+        ProgressStyle::with_template(
+            "{prefix:>5} [{elapsed_precise}] {wide_bar} {pos}/{len} eta {eta} {msg}",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    pb.set_prefix(what.to_string());
+    pb
+}
+
+fn scheme_of(e: Experiment) -> AntigenScheme {
+    if e == Experiment::Nine {
+        AntigenScheme::Nine
+    } else {
+        AntigenScheme::Eight
+    }
+}
+
+fn ais_system(s: SystemId) -> Option<System> {
+    match s {
+        SystemId::Sie => Some(System::Sie),
+        SystemId::Srl => Some(System::Srl),
+        SystemId::Uie => Some(System::Uie),
+        SystemId::Url => Some(System::Url),
+        SystemId::Hdc => None,
+    }
+}
+
+fn network_digest(net: &IdiotypicNetwork) -> String {
+    let text = format!("{:?}|{:?}", net.antibodies(), net.paratope().as_slice());
+    format!("{:016x}", name_id(&text))
+}
+
+/// Shared, read-only inputs of the STL trials.
+struct StlInputs<'a> {
+    cfg: &'a RunConfig,
+    configs: BTreeMap<Experiment, Config>,
+    worlds: BTreeMap<&'static str, World>,
+    random_sets: BTreeMap<(Experiment, SystemId, SetId), IdiotypicNetwork>,
+}
+
+impl StlInputs<'_> {
+    fn seeds(&self, e: Experiment) -> anyhow::Result<&SeedsSource> {
+        let s = match e {
+            Experiment::Nine => self.cfg.seeds_nine.as_ref(),
+            _ => self.cfg.seeds_stl.as_ref(),
+        };
+        s.with_context(|| format!("experiment {e} needs seeds for SIE/SRL"))
+    }
+
+    fn run(&self, spec: &TrialSpec) -> anyhow::Result<StlRow> {
+        let TrialSpec::Stl {
+            experiment,
+            system,
+            set,
+            world,
+            trial,
+        } = *spec
+        else {
+            bail!("not an STL trial: {spec:?}");
+        };
+        let base = self.cfg.params.base_seed;
+        let seed = spec.seed(base);
+        let layout_seed = spec.layout_seed(base);
+        let cfg = &self.configs[&experiment];
+        let (mut controller, digest): (Box<dyn Controller>, String) =
+            match (ais_system(system), set) {
+                (None, _) => (Box::new(HandDesignedController::new(cfg, seed)), "-".into()),
+                (Some(sys), SetId::None) => {
+                    let seeds = self.seeds(experiment)?;
+                    let c = AisController::for_system(cfg, sys, Some(&seeds.file), seed)
+                        .with_context(|| format!("{spec:?}: cannot build the network"))?;
+                    (Box::new(c), seeds.digest())
+                }
+                (Some(_), _) => {
+                    let net = self
+                        .random_sets
+                        .get(&(experiment, system, set))
+                        .with_context(|| format!("{spec:?}: no random set"))?;
+                    (
+                        Box::new(AisController::new(cfg, net.clone(), seed)),
+                        network_digest(net),
+                    )
+                }
+            };
+        let w = self
+            .worlds
+            .get(world)
+            .with_context(|| format!("world {world} not loaded"))?;
+        let mut sim = Sim::new(w, layout_seed);
+        let r = run_stl_trial(&mut controller, &mut sim, &self.cfg.settings);
+        Ok(StlRow {
+            experiment,
+            system,
+            set,
+            world,
+            trial,
+            seed,
+            layout_seed,
+            set_digest: digest,
+            end: r.end,
+            t_s: r.t_s,
+            collisions: r.collisions,
+            contacts: r.contacts,
+            cycles: r.cycles,
+            difference_rate: r.difference_rate,
+        })
+    }
+}
+
+fn build_stl_inputs<'a>(cfg: &'a RunConfig, specs: &[TrialSpec]) -> anyhow::Result<StlInputs<'a>> {
+    let mut configs = BTreeMap::new();
+    let mut worlds = BTreeMap::new();
+    let mut random_sets = BTreeMap::new();
+    for spec in specs {
+        let TrialSpec::Stl {
+            experiment,
+            system,
+            set,
+            world,
+            ..
+        } = *spec
+        else {
+            continue;
+        };
+        configs.entry(experiment).or_insert_with(|| {
+            let mut c = cfg.config.clone();
+            c.perception.antigens = scheme_of(experiment);
+            c
+        });
+        if !worlds.contains_key(world) {
+            worlds.insert(
+                world,
+                World::builtin(world).with_context(|| format!("world {world}"))?,
+            );
+        }
+        if set != SetId::None
+            && let Some(sys) = ais_system(system)
+            && !random_sets.contains_key(&(experiment, system, set))
+        {
+            let c = &configs[&experiment];
+            let mut rng =
+                ChaCha8Rng::seed_from_u64(random_set_seed(cfg.params.base_seed, experiment, set));
+            let net = IdiotypicNetwork::unseeded(
+                c.ais.clone(),
+                sys,
+                scheme_of(experiment),
+                c.antibody.limits,
+                &mut rng,
+            )
+            .with_context(|| format!("random set {} for {}", set.label(), system.label()))?;
+            random_sets.insert((experiment, system, set), net);
+        }
+    }
+    for (e, s) in [
+        (Experiment::Stl, cfg.seeds_stl.as_ref()),
+        (Experiment::Nine, cfg.seeds_nine.as_ref()),
+    ] {
+        let needed = specs.iter().any(|t| {
+            matches!(t, TrialSpec::Stl { experiment, system, .. }
+                if *experiment == e && matches!(system, SystemId::Sie | SystemId::Srl))
+        });
+        if !needed {
+            continue;
+        }
+        let Some(s) = s else {
+            bail!("experiment {e} needs seeds for SIE/SRL");
+        };
+        if s.file.antigens != scheme_of(e) {
+            bail!(
+                "seeds {}: antigens {:?}, but experiment {e} needs {:?}",
+                s.origin,
+                s.file.antigens,
+                scheme_of(e)
+            );
+        }
+    }
+    Ok(StlInputs {
+        cfg,
+        configs,
+        worlds,
+        random_sets,
+    })
+}
+
+/// Run the STL trials among `specs` in parallel; rows in the order of `specs`.
+pub fn run_stl_trials(cfg: &RunConfig, specs: &[TrialSpec]) -> anyhow::Result<Vec<StlRow>> {
+    let stl: Vec<TrialSpec> = specs
+        .iter()
+        .filter(|t| matches!(t, TrialSpec::Stl { .. }))
+        .cloned()
+        .collect();
+    if stl.is_empty() {
+        return Ok(Vec::new());
+    }
+    let inputs = build_stl_inputs(cfg, &stl)?;
+    let pb = progress_bar(stl.len(), cfg.progress, "stl");
+    let rows: anyhow::Result<Vec<StlRow>> = stl
+        .par_iter()
+        .map(|t| {
+            let r = inputs.run(t);
+            pb.inc(1);
+            r
+        })
+        .collect();
+    pb.finish();
+    rows
+}
+
+/// The LTL runner: implemented in [`crate::ltl`].
+pub type LtlRunner = fn(&RunConfig, &[TrialSpec]) -> anyhow::Result<(Vec<LtlRow>, Vec<HistoryRow>)>;
+
+/// Run a sweep or shard and write its outputs into `out`.
+pub fn run(cfg: &RunConfig, out: &Path, ltl: Option<LtlRunner>) -> anyhow::Result<RunStats> {
+    let start = Instant::now();
+    let plan = full_plan(&cfg.params);
+    let specs = cfg.shard.select(&plan);
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    let (ltl_rows, history) = if specs.iter().any(|t| matches!(t, TrialSpec::Ltl { .. })) {
+        match ltl {
+            Some(f) => f(cfg, &specs)?,
+            None => bail!("this build has no LTL runner"),
+        }
+    } else {
+        (Vec::new(), Vec::new())
+    };
+    let stl = run_stl_trials(cfg, &specs)?;
+    let sim_s = stl.iter().map(|r| r.t_s).sum();
+    let ds = Dataset {
+        meta: meta_of(cfg),
+        stl,
+        ltl: ltl_rows,
+        history,
+    };
+    write_outputs(&ds, out)?;
+    Ok(RunStats {
+        trials: specs.len(),
+        wall_s: start.elapsed().as_secs_f64(),
+        sim_s,
+    })
+}
+
+/// The `meta.json` of a run configuration.
+pub fn meta_of(cfg: &RunConfig) -> Meta {
+    let mut seeds = BTreeMap::new();
+    for (e, s) in [
+        (Experiment::Stl, cfg.seeds_stl.as_ref()),
+        (Experiment::Nine, cfg.seeds_nine.as_ref()),
+    ] {
+        if let Some(s) = s
+            && cfg.params.experiments.contains(&e)
+        {
+            seeds.insert(
+                e.name().to_string(),
+                format!(
+                    "{} (world {}, {} sets, limits {:?}, GA seed {}, {} generations, digest {})",
+                    s.origin,
+                    s.file.world,
+                    s.file.sets.len(),
+                    s.file.limits,
+                    s.file.rng_seed,
+                    s.file.generations,
+                    s.digest()
+                ),
+            );
+        }
+    }
+    Meta {
+        base_seed: cfg.params.base_seed,
+        experiments: cfg
+            .params
+            .experiments
+            .iter()
+            .map(|e| e.name().to_string())
+            .collect(),
+        trials: cfg.params.trials,
+        repeats: cfg.params.repeats,
+        seeds,
+    }
+}
+
+fn write_rows<T: CsvRow>(dir: &Path, name: &str, rows: &[T]) -> anyhow::Result<()> {
+    write_atomic(&dir.join(name), to_csv(rows).as_bytes())
+}
+
+/// Write the CSVs, `meta.json`, `report.md` and the plots of a data set (rows are put into
+/// canonical order first).
+pub fn write_outputs(ds: &Dataset, out: &Path) -> anyhow::Result<()> {
+    let mut ds = ds.clone();
+    canonicalise(&mut ds.stl, files::STL)?;
+    canonicalise(&mut ds.ltl, files::LTL)?;
+    ds.history
+        .sort_by(|a, b| (a.key(), a.generation).cmp(&(b.key(), b.generation)));
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    write_rows(out, files::STL, &ds.stl)?;
+    if !ds.ltl.is_empty() {
+        write_rows(out, files::LTL, &ds.ltl)?;
+        write_rows(out, files::HISTORY, &ds.history)?;
+    }
+    let meta = serde_json::to_string_pretty(&ds.meta)? + "\n";
+    write_atomic(&out.join(files::META), meta.as_bytes())?;
+    write_report(&ds, out)
+}
+
+/// Write `report.md` and the plots of a (canonical) data set.
+pub fn write_report(ds: &Dataset, out: &Path) -> anyhow::Result<()> {
+    write_atomic(&out.join(files::REPORT), render(ds).as_bytes())?;
+    crate::plots::write_all(ds, out)
+}
+
+/// Read the data set of an output directory.
+pub fn load_dataset(dir: &Path) -> anyhow::Result<Dataset> {
+    let meta_path = dir.join(files::META);
+    let text = std::fs::read_to_string(&meta_path)
+        .with_context(|| format!("cannot read {}", meta_path.display()))?;
+    let meta: Meta = serde_json::from_str(&text)
+        .with_context(|| format!("{}: not a valid meta.json", meta_path.display()))?;
+    let mut ds = Dataset {
+        meta,
+        stl: read_csv(&dir.join(files::STL))?,
+        ltl: read_csv(&dir.join(files::LTL))?,
+        history: read_csv(&dir.join(files::HISTORY))?,
+    };
+    canonicalise(&mut ds.stl, files::STL)?;
+    canonicalise(&mut ds.ltl, files::LTL)?;
+    Ok(ds)
+}
+
+/// Merge the output directories of shards into `out` (CSVs, meta, report, plots). The shards
+/// must share their parameters; a trial present twice is an error. Returns the number of
+/// trials merged and how many the full plan has.
+pub fn merge(dirs: &[PathBuf], out: &Path) -> anyhow::Result<(usize, usize)> {
+    let Some(first) = dirs.first() else {
+        bail!("merge needs at least one directory");
+    };
+    let mut all = load_dataset(first)?;
+    for d in &dirs[1..] {
+        let ds = load_dataset(d)?;
+        if ds.meta != all.meta {
+            bail!(
+                "{}: parameters differ from {}: {:?} vs {:?}",
+                d.display(),
+                first.display(),
+                ds.meta,
+                all.meta
+            );
+        }
+        all.stl.extend(ds.stl);
+        all.ltl.extend(ds.ltl);
+        all.history.extend(ds.history);
+    }
+    let experiments: Vec<Experiment> = all
+        .meta
+        .experiments
+        .iter()
+        .map(|e| e.parse::<Experiment>().map_err(anyhow::Error::msg))
+        .collect::<anyhow::Result<_>>()?;
+    let params = PlanParams {
+        base_seed: all.meta.base_seed,
+        experiments,
+        trials: all.meta.trials,
+        repeats: all.meta.repeats,
+    };
+    let expected = full_plan(&params).len();
+    write_outputs(&all, out)?;
+    Ok((all.stl.len() + all.ltl.len(), expected))
+}
