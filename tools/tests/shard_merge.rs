@@ -1,0 +1,134 @@
+//! `--shard K/N` + `merge` gives the identical CSVs, report and plots as one unsharded run.
+
+use std::path::Path;
+use std::time::Duration;
+
+use epuck_tools::plan::{Experiment, PlanParams, Shard};
+use epuck_tools::run::{self, RunConfig, SeedsSource, files};
+use epuckd::antibody::{Antibody, LimitsKind};
+use epuckd::antigen::AntigenScheme;
+use epuckd::config::Config;
+use epuckd::daemon::runs::RunLimits;
+use epuckd::seeds::{FORMAT, SeedAntibody, SeedSet, SeedsFile};
+use epuckd::trial::TrialSettings;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+/// A stand-in seeds file: five random sets within the §6.4 limits.
+fn random_seeds(scheme: AntigenScheme) -> SeedsFile {
+    let mut rng = ChaCha8Rng::seed_from_u64(99);
+    let limits = LimitsKind::Stl.limits();
+    SeedsFile {
+        format: FORMAT.into(),
+        antigens: scheme,
+        world: "world1".into(),
+        limits: LimitsKind::Stl,
+        rng_seed: 99,
+        generations: 0,
+        knobs: serde_json::json!({}),
+        sets: (0..5)
+            .map(|i| SeedSet {
+                t: 300.0 + 10.0 * f64::from(i),
+                c: i,
+                antibodies: (0..scheme.count())
+                    .map(|j| {
+                        Some(SeedAntibody {
+                            antigen: j as u8,
+                            antibody: Antibody::random(&limits, &mut rng),
+                            e: 5.0,
+                        })
+                    })
+                    .collect(),
+            })
+            .collect(),
+    }
+}
+
+fn config(shard: Shard) -> RunConfig {
+    RunConfig {
+        params: PlanParams {
+            base_seed: 5,
+            experiments: vec![Experiment::Stl, Experiment::Nine],
+            trials: 2,
+            repeats: 0,
+        },
+        shard,
+        seeds_stl: Some(SeedsSource {
+            file: random_seeds(AntigenScheme::Eight),
+            origin: "test".into(),
+        }),
+        seeds_nine: Some(SeedsSource {
+            file: random_seeds(AntigenScheme::Nine),
+            origin: "test".into(),
+        }),
+        config: Config::default(),
+        settings: TrialSettings {
+            limits: RunLimits {
+                max_time: Duration::from_secs(120),
+                ..RunLimits::default()
+            },
+            ..TrialSettings::default()
+        },
+        progress: false,
+    }
+}
+
+fn read(dir: &Path, name: &str) -> Vec<u8> {
+    std::fs::read(dir.join(name)).unwrap_or_else(|e| panic!("{}/{name}: {e}", dir.display()))
+}
+
+#[test]
+fn shards_merged_equal_one_unsharded_run() {
+    let tmp = tempfile::tempdir().unwrap();
+    let whole = tmp.path().join("whole");
+    let stats = run::run(&config(Shard::ALL), &whole, None).unwrap();
+    assert_eq!(stats.trials, (7 + 4) * 3 * 2);
+    let mut dirs = Vec::new();
+    for k in 1..=3 {
+        let d = tmp.path().join(format!("shard{k}"));
+        run::run(&config(Shard { k, n: 3 }), &d, None).unwrap();
+        dirs.push(d);
+    }
+    let merged = tmp.path().join("merged");
+    let (n, expected) = run::merge(&dirs, &merged).unwrap();
+    assert_eq!(n, expected);
+    for f in [
+        files::STL,
+        files::META,
+        files::REPORT,
+        "box_stl_q.png",
+        "box_nine_C.png",
+    ] {
+        assert!(read(&whole, f) == read(&merged, f), "{f} differs");
+    }
+    // A shard alone is a strict subset, and merging a shard twice is refused.
+    assert_ne!(read(&dirs[0], files::STL), read(&whole, files::STL));
+    let e = run::merge(&[dirs[0].clone(), dirs[0].clone()], &tmp.path().join("dup"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("twice"), "{e}");
+    // `report` regenerates the identical report from the CSVs.
+    let ds = run::load_dataset(&merged).unwrap();
+    run::write_report(&ds, &merged).unwrap();
+    assert!(read(&whole, files::REPORT) == read(&merged, files::REPORT));
+}
+
+#[test]
+fn shards_with_other_parameters_are_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mut a = config(Shard { k: 1, n: 2 });
+    a.params.experiments = vec![Experiment::Nine];
+    a.params.trials = 1;
+    let mut b = a.clone();
+    b.shard = Shard { k: 2, n: 2 };
+    b.params.base_seed = 6;
+    run::run(&a, &tmp.path().join("a"), None).unwrap();
+    run::run(&b, &tmp.path().join("b"), None).unwrap();
+    let e = run::merge(
+        &[tmp.path().join("a"), tmp.path().join("b")],
+        &tmp.path().join("m"),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("parameters differ"), "{e}");
+}
