@@ -366,7 +366,14 @@ pub fn render(ds: &Dataset) -> String {
     for v in &verdicts {
         let _ = writeln!(out, "* **{}** — {}: {}. {}", v.0, v.1, v.2.label(), v.3);
     }
-    let _ = writeln!(out);
+    let _ = writeln!(
+        out,
+        "\nHow a verdict is reached: *supported* = every comparison's mean favours the \
+         hypothesis and at least half are significant at 99 %; *not supported* = some \
+         comparison is significantly against it, or none is significantly for it; *partly \
+         supported* otherwise. H3 is *supported* when SIE fails no run in any world, *partly* \
+         when its failure rate is never above any other system's.\n"
+    );
 
     if !ds.ltl.is_empty() {
         ltl_section(&mut out, ds);
@@ -885,16 +892,6 @@ fn verdicts(ds: &Dataset) -> Vec<(&'static str, &'static str, Verdict, String)> 
             Tally::of(&sie4).describe()
         ),
     ));
-    v.push((
-        "Rule",
-        "how a verdict is reached",
-        Verdict::NoData,
-        "supported = every comparison's mean favours the hypothesis and at least half are \
-         significant at 99 %; not supported = some comparison is significantly against it or \
-         none is significantly for it; partly supported otherwise. H3: supported when SIE fails \
-         no run in any world, partly when its failure rate is never above any other system's."
-            .into(),
-    ));
     v
 }
 
@@ -1026,6 +1023,50 @@ fn differences(out: &mut String, ds: &Dataset) {
         if !(0.67..=1.5).contains(&r) {
             items.push(format!(
                 "Scale: our mean ˢT is on average {r:.2}× the paper's (over all systems and worlds)."
+            ));
+        }
+    }
+    // Idiotypic difference rate (the paper tuned b, k1, k2 for ≈ 20 %, §6.4).
+    let sie: Vec<f64> = ds
+        .stl
+        .iter()
+        .filter(|r| r.experiment == e && r.system == SystemId::Sie)
+        .map(|r| 100.0 * r.difference_rate)
+        .collect();
+    let uie: Vec<f64> = ds
+        .stl
+        .iter()
+        .filter(|r| r.experiment == e && r.system == SystemId::Uie)
+        .map(|r| 100.0 * r.difference_rate)
+        .collect();
+    if !sie.is_empty() && !(10.0..=30.0).contains(&mean(&sie)) {
+        items.push(format!(
+            "Idiotypic difference rate: {:.1} % for SIE and {:.1} % for UIE (mean per run), \
+             against the ≈ 20 % the paper tuned b = 100, k1 = 0.85, k2 = 1.10 to (§6.4). With \
+             so few idiotypic differences the idiotypic systems mostly act as their RL-only \
+             twins; the remaining differences between them are then dominated by the §5.3 \
+             penalties, which are −0.5 with idiotypic effects and −1.0 with RL only, so an \
+             RL-only system abandons a behaviour that wanders without finding the target (250 \
+             readings of antigen 0) or is stuck at obstacles (15 readings) twice as fast. That \
+             is the likely reason SRL does as well as or better than SIE here (H2).",
+            mean(&sie),
+            if uie.is_empty() { f64::NAN } else { mean(&uie) }
+        ));
+    }
+    // HDC much faster than the paper's.
+    for w in STL_WORLDS {
+        let col = paper::stl_world_column(w).unwrap_or(0);
+        let v = cell_values(&ds.stl, e, SystemId::Hdc, SetId::None, w, Metric::T);
+        if let (false, Some(p)) = (v.is_empty(), paper::table8("HDC", "-").and_then(|r| r[col]))
+            && mean(&v) < 0.5 * p.t
+        {
+            items.push(format!(
+                "HDC in {w}: ˢT {:.0} s against the paper's {:.0} s. Our arenas are small and open \
+                 ([PROPOSED] layouts), so random wander with obstacle avoidance covers them \
+                 quickly; the paper's HDC parameters are not published (algorithm-notes §7 \
+                 gives ours).",
+                mean(&v),
+                p.t
             ));
         }
     }

@@ -12,13 +12,14 @@ use std::time::Instant;
 use anyhow::{Context, bail};
 use epuck_sim::{Sim, World};
 use epuckd::ais::{IdiotypicNetwork, System};
+use epuckd::antibody::Antibody;
 use epuckd::antigen::AntigenScheme;
 use epuckd::config::Config;
 use epuckd::controller::{AisController, Controller, HandDesignedController};
 use epuckd::seeds::SeedsFile;
 use epuckd::trial::{TrialSettings, run_stl_trial};
 use indicatif::{ProgressBar, ProgressStyle};
-use rand::SeedableRng;
+use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
@@ -205,6 +206,67 @@ impl StlInputs<'_> {
     }
 }
 
+/// The random behaviour set `set` (R1, R2) of an unseeded system (§6.4). For nine antigens
+/// (§6.6: "only R1 is used") it is the eight-antigen set extended: antigens 0–4 keep their
+/// antibodies and P, the new antigen 5 ("near left and right") gets a random antibody and P,
+/// and the collision antigens move from 5–7 to 6–8 — so the 8-vs-9 comparison changes the
+/// antigen space, not the random draw.
+pub fn random_set(
+    c: &Config,
+    base_seed: u64,
+    e: Experiment,
+    system: System,
+    set: SetId,
+) -> anyhow::Result<IdiotypicNetwork> {
+    let limits = c.antibody.limits;
+    let mut rng = ChaCha8Rng::seed_from_u64(random_set_seed(base_seed, Experiment::Stl, set));
+    let eight = IdiotypicNetwork::unseeded(
+        c.ais.clone(),
+        system,
+        AntigenScheme::Eight,
+        limits,
+        &mut rng,
+    )?;
+    if e != Experiment::Nine {
+        return Ok(eight);
+    }
+    let mut rng9 = ChaCha8Rng::seed_from_u64(random_set_seed(base_seed, Experiment::Nine, set));
+    let v = eight.sets();
+    let p8 = eight.paratope();
+    let mut antibodies = Vec::with_capacity(v);
+    let mut p = nalgebra::DMatrix::zeros(v, 9);
+    for i in 0..v {
+        let row = &eight.antibodies()[i];
+        let mut r = Vec::with_capacity(9);
+        for j in 0..9 {
+            match j {
+                0..=4 => {
+                    r.push(row[j]);
+                    p[(i, j)] = p8[(i, j)];
+                }
+                5 => {
+                    r.push(Antibody::random(&limits.limits(), &mut rng9));
+                    p[(i, j)] = rng9.random_range(c.ais.random_p_min..=c.ais.random_p_max);
+                }
+                _ => {
+                    r.push(row[j - 1]);
+                    p[(i, j)] = p8[(i, j - 1)];
+                }
+            }
+        }
+        antibodies.push(r);
+    }
+    Ok(IdiotypicNetwork::from_parts(
+        c.ais.clone(),
+        system,
+        AntigenScheme::Nine,
+        limits,
+        antibodies,
+        p,
+        &mut rng9,
+    )?)
+}
+
 fn build_stl_inputs<'a>(cfg: &'a RunConfig, specs: &[TrialSpec]) -> anyhow::Result<StlInputs<'a>> {
     let mut configs = BTreeMap::new();
     let mut worlds = BTreeMap::new();
@@ -236,16 +298,8 @@ fn build_stl_inputs<'a>(cfg: &'a RunConfig, specs: &[TrialSpec]) -> anyhow::Resu
             && !random_sets.contains_key(&(experiment, system, set))
         {
             let c = &configs[&experiment];
-            let mut rng =
-                ChaCha8Rng::seed_from_u64(random_set_seed(cfg.params.base_seed, experiment, set));
-            let net = IdiotypicNetwork::unseeded(
-                c.ais.clone(),
-                sys,
-                scheme_of(experiment),
-                c.antibody.limits,
-                &mut rng,
-            )
-            .with_context(|| format!("random set {} for {}", set.label(), system.label()))?;
+            let net = random_set(c, cfg.params.base_seed, experiment, sys, set)
+                .with_context(|| format!("random set {} for {}", set.label(), system.label()))?;
             random_sets.insert((experiment, system, set), net);
         }
     }
@@ -433,7 +487,15 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> anyhow::Result<(usize, usize)> {
     let mut all = load_dataset(first)?;
     for d in &dirs[1..] {
         let ds = load_dataset(d)?;
-        if ds.meta != all.meta {
+        let same = ds.meta.base_seed == all.meta.base_seed
+            && ds.meta.trials == all.meta.trials
+            && ds.meta.repeats == all.meta.repeats;
+        let seeds_agree = ds
+            .meta
+            .seeds
+            .iter()
+            .all(|(k, v)| all.meta.seeds.get(k).is_none_or(|w| w == v));
+        if !same || !seeds_agree {
             bail!(
                 "{}: parameters differ from {}: {:?} vs {:?}",
                 d.display(),
@@ -442,10 +504,23 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> anyhow::Result<(usize, usize)> {
                 all.meta
             );
         }
+        // Runs of different experiments of one sweep (e.g. `--only ltl` on a cluster and
+        // `--only stl,nine` here) merge too.
+        for e in ds.meta.experiments {
+            if !all.meta.experiments.contains(&e) {
+                all.meta.experiments.push(e);
+            }
+        }
+        all.meta.seeds.extend(ds.meta.seeds);
         all.stl.extend(ds.stl);
         all.ltl.extend(ds.ltl);
         all.history.extend(ds.history);
     }
+    all.meta.experiments.sort_by_key(|e| {
+        e.parse::<Experiment>()
+            .map(|x| x as usize)
+            .unwrap_or(usize::MAX)
+    });
     let experiments: Vec<Experiment> = all
         .meta
         .experiments
@@ -461,4 +536,28 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> anyhow::Result<(usize, usize)> {
     let expected = full_plan(&params).len();
     write_outputs(&all, out)?;
     Ok((all.stl.len() + all.ltl.len(), expected))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn nine_antigen_random_set_extends_the_eight_antigen_one() {
+        let c = Config::default();
+        let e8 = random_set(&c, 3, Experiment::Stl, System::Uie, SetId::R1).unwrap();
+        let e9 = random_set(&c, 3, Experiment::Nine, System::Uie, SetId::R1).unwrap();
+        let url = random_set(&c, 3, Experiment::Stl, System::Url, SetId::R1).unwrap();
+        let r2 = random_set(&c, 3, Experiment::Stl, System::Uie, SetId::R2).unwrap();
+        assert_eq!(e8.antibodies(), url.antibodies(), "UIE and URL share R1");
+        assert_ne!(e8.antibodies(), r2.antibodies());
+        assert_eq!((e8.antigens(), e9.antigens()), (8, 9));
+        for i in 0..e8.sets() {
+            for j in 0..8 {
+                let j9 = if j < 5 { j } else { j + 1 };
+                assert_eq!(e8.antibody(i, j), e9.antibody(i, j9));
+                assert_eq!(e8.paratope()[(i, j)], e9.paratope()[(i, j9)]);
+            }
+        }
+    }
 }

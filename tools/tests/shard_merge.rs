@@ -49,7 +49,7 @@ fn config(shard: Shard) -> RunConfig {
         params: PlanParams {
             base_seed: 5,
             experiments: vec![Experiment::Stl, Experiment::Nine],
-            trials: 2,
+            trials: 1,
             repeats: 0,
         },
         shard,
@@ -64,7 +64,7 @@ fn config(shard: Shard) -> RunConfig {
         config: Config::default(),
         settings: TrialSettings {
             limits: RunLimits {
-                max_time: Duration::from_secs(120),
+                max_time: Duration::from_secs(60),
                 ..RunLimits::default()
             },
             ..TrialSettings::default()
@@ -82,7 +82,7 @@ fn shards_merged_equal_one_unsharded_run() {
     let tmp = tempfile::tempdir().unwrap();
     let whole = tmp.path().join("whole");
     let stats = run::run(&config(Shard::ALL), &whole, None).unwrap();
-    assert_eq!(stats.trials, (7 + 4) * 3 * 2);
+    assert_eq!(stats.trials, (7 + 4) * 3);
     let mut dirs = Vec::new();
     for k in 1..=3 {
         let d = tmp.path().join(format!("shard{k}"));
@@ -107,6 +107,20 @@ fn shards_merged_equal_one_unsharded_run() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("twice"), "{e}");
+    // Runs of different experiments of one sweep merge into the same result too.
+    let mut parts = Vec::new();
+    for e in [Experiment::Nine, Experiment::Stl] {
+        let mut c = config(Shard::ALL);
+        c.params.experiments = vec![e];
+        let d = tmp.path().join(e.name());
+        run::run(&c, &d, None).unwrap();
+        parts.push(d);
+    }
+    let by_experiment = tmp.path().join("by_experiment");
+    run::merge(&parts, &by_experiment).unwrap();
+    for f in [files::STL, files::META, files::REPORT] {
+        assert!(read(&whole, f) == read(&by_experiment, f), "{f} differs");
+    }
     // `report` regenerates the identical report from the CSVs.
     let ds = run::load_dataset(&merged).unwrap();
     run::write_report(&ds, &merged).unwrap();

@@ -161,7 +161,7 @@ fn run_cmd(a: RunArgs) -> anyhow::Result<()> {
     let wall = start.elapsed().as_secs_f64();
     println!("trials={}", stats.trials);
     println!("shard={}", a.shard);
-    println!("stl_sim_time_s={:.0}", stats.sim_s);
+    println!("stl_sim_time_s={:.0}", stats.sim_s.abs());
     println!("wall_time_s={wall:.1}");
     println!("report={}", a.out.join(run::files::REPORT).display());
     Ok(())
