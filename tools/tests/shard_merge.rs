@@ -64,7 +64,7 @@ fn config(shard: Shard) -> RunConfig {
         config: Config::default(),
         settings: TrialSettings {
             limits: RunLimits {
-                max_time: Duration::from_secs(60),
+                max_time: Duration::from_secs(30),
                 ..RunLimits::default()
             },
             ..TrialSettings::default()
