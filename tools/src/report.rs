@@ -724,16 +724,120 @@ fn nine_vs_eight(out: &mut String, ds: &Dataset) {
     }
     let _ = writeln!(
         out,
-        "\nThe paper's qualitative findings for nine antigens (it gives no table), to check \
-         against the tables above:\n"
+        "\nThe paper's qualitative findings for nine antigens (it gives no table), each with \
+         what our data says (comparisons significant at 99 %):\n"
     );
-    for f in paper::NINE_ANTIGEN_FINDINGS {
-        let _ = writeln!(out, "* {f}");
+    let nine = Experiment::Nine;
+    let sig = |cs: &[Comparison]| {
+        let t = Tally::of(cs);
+        format!(
+            "{} of {} significant in favour, {} against",
+            t.sig_for, t.n, t.sig_against
+        )
+    };
+    // 8 vs 9 per system.
+    let eight_nine = |sys: SystemId, set: SetId, worlds: &[&str], metrics: &[Metric]| {
+        let mut v = Vec::new();
+        for w in worlds {
+            for m in metrics {
+                let a = cell_values(&ds.stl, nine, sys, set, w, *m);
+                let b = cell_values(&ds.stl, Experiment::Stl, sys, set, w, *m);
+                if let Some(c) = compare(String::new(), &a, &b) {
+                    v.push(c);
+                }
+            }
+        }
+        v
+    };
+    let pairs =
+        |a: SystemId, sa: SetId, b: SystemId, sb: SetId, worlds: &[&str], metrics: &[Metric]| {
+            let mut v = Vec::new();
+            for w in worlds {
+                for m in metrics {
+                    let x = cell_values(&ds.stl, nine, a, sa, w, *m);
+                    let y = cell_values(&ds.stl, nine, b, sb, w, *m);
+                    if let Some(c) = compare(String::new(), &x, &y) {
+                        v.push(c);
+                    }
+                }
+            }
+            v
+        };
+    let all = Metric::ALL;
+    let tq = [Metric::T, Metric::Q];
+    let (n, r1) = (SetId::None, SetId::R1);
+    let ours = [
+        format!(
+            "SIE nine vs eight: {}; UIE R1 nine vs eight: {}.",
+            sig(&eight_nine(SystemId::Sie, n, &STL_WORLDS, &all)),
+            sig(&eight_nine(SystemId::Uie, r1, &STL_WORLDS, &all))
+        ),
+        format!(
+            "SRL nine vs eight in world3: {}.",
+            sig(&eight_nine(SystemId::Srl, n, &["world3"], &all))
+        ),
+        format!(
+            "URL nine vs eight, world3 ˢC: {}; pen ˢT and ˢq: {}.",
+            sig(&eight_nine(SystemId::Url, r1, &["world3"], &[Metric::C])),
+            sig(&eight_nine(SystemId::Url, r1, &["pen"], &tq))
+        ),
+        format!(
+            "SIE vs UIE R1 and URL R1 (nine), ˢT and ˢq: {}; ˢC in world3 and world4: {}.",
+            sig(&[
+                pairs(SystemId::Sie, n, SystemId::Uie, r1, &STL_WORLDS, &tq),
+                pairs(SystemId::Sie, n, SystemId::Url, r1, &STL_WORLDS, &tq)
+            ]
+            .concat()),
+            sig(&[
+                pairs(
+                    SystemId::Sie,
+                    n,
+                    SystemId::Uie,
+                    r1,
+                    &["world3", "world4"],
+                    &[Metric::C]
+                ),
+                pairs(
+                    SystemId::Sie,
+                    n,
+                    SystemId::Url,
+                    r1,
+                    &["world3", "world4"],
+                    &[Metric::C]
+                )
+            ]
+            .concat())
+        ),
+        format!(
+            "SIE vs SRL (nine): world4 ˢT and ˢq: {}; all worlds and metrics: {}.",
+            sig(&pairs(SystemId::Sie, n, SystemId::Srl, n, &["world4"], &tq)),
+            sig(&pairs(
+                SystemId::Sie,
+                n,
+                SystemId::Srl,
+                n,
+                &STL_WORLDS,
+                &all
+            ))
+        ),
+        format!(
+            "UIE R1 vs URL R1 (nine): {}.",
+            sig(&pairs(
+                SystemId::Uie,
+                r1,
+                SystemId::Url,
+                r1,
+                &STL_WORLDS,
+                &all
+            ))
+        ),
+    ];
+    for (f, o) in paper::NINE_ANTIGEN_FINDINGS.iter().zip(ours.iter()) {
+        let _ = writeln!(out, "* Paper: {f} — Ours: {o}");
     }
     let _ = writeln!(out);
 }
 
-/// The comparisons deciding H1, H2 and H4, and the H3 evidence.
 fn verdicts(ds: &Dataset) -> Vec<(&'static str, &'static str, Verdict, String)> {
     let e = Experiment::Stl;
     let mut v = Vec::new();
@@ -958,17 +1062,13 @@ fn differences(out: &mut String, ds: &Dataset) {
                 let theirs = pw[k] >= SIGNIFICANCE_PCT;
                 if ours != theirs || (ours && mean(&va) > mean(&vb)) {
                     flips.push(format!(
-                        "{} vs {} {} {w} {}: ours {:.1}{} vs paper {}",
+                        "| {} | {} | {} | {w} | {} | {:.1}{} | {} |",
                         a.label(),
                         b.label(),
                         set.label(),
                         metric.label(),
                         t.confidence_pct(),
-                        if mean(&va) > mean(&vb) {
-                            " (first worse)"
-                        } else {
-                            ""
-                        },
+                        if mean(&va) > mean(&vb) { " †" } else { "" },
                         pw[k]
                     ));
                 }
@@ -977,9 +1077,34 @@ fn differences(out: &mut String, ds: &Dataset) {
     }
     if !flips.is_empty() {
         items.push(format!(
-            "Table 9: {} of the paper's significance calls come out differently at 99 % — {}.",
-            flips.len(),
-            flips.join("; ")
+            "Table 9: {} of the paper's significance calls come out differently at 99 % (or \
+             significant in the opposite direction, †); they are listed in the table below.",
+            flips.len()
+        ));
+    }
+    // Student vs Welch.
+    let (mut calls, mut changed) = (0, 0);
+    for (a, sa, b, sb) in table9_pairs(e) {
+        for w in STL_WORLDS {
+            for metric in Metric::ALL {
+                let va = cell_values(&ds.stl, e, a, sa, w, metric);
+                let vb = cell_values(&ds.stl, e, b, sb, w, metric);
+                if let (Some(s), Some(wt)) = (
+                    t_test(&va, &vb, TTestKind::Student),
+                    t_test(&va, &vb, TTestKind::Welch),
+                ) {
+                    calls += 1;
+                    if s.significant_at(SIGNIFICANCE_PCT) != wt.significant_at(SIGNIFICANCE_PCT) {
+                        changed += 1;
+                    }
+                }
+            }
+        }
+    }
+    if calls > 0 {
+        items.push(format!(
+            "Test choice: with Welch's unequal-variance test instead of Student's, {changed} of \
+             our {calls} Table 9 significance calls at 99 % would change."
         ));
     }
     // Failure-rate differences of more than 15 points.
@@ -1082,6 +1207,16 @@ fn differences(out: &mut String, ds: &Dataset) {
             let _ = writeln!(out, "* {i}");
         }
         let _ = writeln!(out);
+        if !flips.is_empty() {
+            let _ = writeln!(
+                out,
+                "| A | B | Set | World | Metric | ours (%) | paper (%) |\n|---|---|---|---|---|---|---|"
+            );
+            for f in &flips {
+                let _ = writeln!(out, "{f}");
+            }
+            let _ = writeln!(out);
+        }
     }
     let _ = writeln!(
         out,
