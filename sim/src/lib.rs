@@ -12,7 +12,7 @@
 //! let world = World::builtin("world1")?;     // or World::from_file(path) / from_toml_str / load
 //! let mut sim = Sim::new(&world, 42);          // run 0; Sim::with_config(&world, seed, cfg)
 //! sim.set_wheel_speeds(500, 500);              // steps/s
-//! sim.advance(CONTROL_PERIOD);                 // 192 ms = 12 fixed 16 ms substeps
+//! sim.advance(CONTROL_PERIOD);                 // 192 ms = 8 fixed 24 ms substeps
 //! let ir: [u16; 8] = sim.proximity();          // ps0..ps7, 0..4095, with table noise
 //! let img: Vec<u16> = sim.camera(15, 3, 0.3);  // RGB565, row-major
 //! let st = sim.supervisor();                   // time, doors, finished, collisions, pose
@@ -32,7 +32,7 @@
 //!
 //! # Time
 //!
-//! The sim advances in fixed 16 ms substeps ([`SUBSTEP`]); 192 ms is exactly 12. `advance(dt)`
+//! The sim advances in fixed 24 ms substeps ([`SUBSTEP`]); 192 ms is exactly 8. `advance(dt)`
 //! adds `dt` to an exact nanosecond clock and runs every substep whose end has been reached,
 //! so `advance(a); advance(b)` is bit-identical to `advance(a + b)` for any `a`, `b`, and
 //! `advance(0)` does nothing. Wheel speeds set between substeps apply from the next one.
@@ -43,9 +43,10 @@
 //! # Determinism
 //!
 //! All randomness comes from ChaCha8 generators seeded with the `seed`, one stream per purpose
-//! and run: placement (`reset_run`), wanderers, IR noise. IR noise is addressed by the substep
-//! index (the generator is seeked, not advanced), so reading the sensors more or less often
-//! never changes the trajectory: the direct path and the through-link path see the same world.
+//! and run: placement (`reset_run`), wanderers, IR noise. IR noise is addressed by simulated
+//! time (8 words per control tick, read sequentially; the generator is only seeked for a read
+//! between ticks), so reading the sensors more or less often never changes the trajectory:
+//! the direct path and the through-link path see the same world.
 //! Same binary + same seed → bit-identical trajectory.
 //!
 //! # Physics: why kinematic with exact push-out and closed-form rays
@@ -61,19 +62,27 @@
 //! * **Kinematics** are exact circular arcs for constant wheel speeds (v = r(ωl+ωr)/2,
 //!   ω = r(ωr−ωl)/L), with the per-substep displacement and rotation precomputed when the
 //!   speeds change — no trigonometry per substep.
-//! * **Contacts** are exact push-out: after each 16 ms substep the body is projected out of
+//! * **Contacts** are exact push-out: after each 24 ms substep the body is projected out of
 //!   every penetrated shape (closest point, up to 8 passes); if that fails (a wedge), it stays
 //!   where it was, which was free. At the top speed (1100 steps/s ≈ 0.142 m/s) a substep moves
-//!   2.3 mm ≪ the 37 mm radius, so the centre can never cross a segment: no tunnelling, no
+//!   3.4 mm ≪ the 37 mm radius, so the centre can never cross a segment: no tunnelling, no
 //!   interpenetration (tolerance 1 nm). Robots do not push each other: each moves against the
 //!   others as obstacles. Doors close only when nothing overlaps them.
 //! * **Rays** (IR, camera) are closed-form against segments, discs and oriented boxes
-//!   (`geom`), cross-checked against parry2d in the tests. IR rays only test a neighbour list
-//!   (shapes within 16 cm, rebuilt after 5 cm of travel); camera rays only the shapes whose
-//!   bounding circle meets the view wedge. In a flat world every image row is the same scan
-//!   line, so a 15×3 image costs 15 rays; rows differ only in floor / object height / sky.
+//!   (`geom`), cross-checked against parry2d in the tests (that is parry2d's only use, so it is
+//!   a dev-dependency). IR rays and push-out only test a neighbour list (shapes within 21 cm,
+//!   rebuilt after 10 cm of travel), and skip it while a lower bound on the gap to every wall
+//!   says nothing is within reach; camera rays only the shapes whose bounding circle meets the
+//!   view wedge, nearest first, each column stopping at the first shape that cannot beat its
+//!   hit. In a flat world every image row is the same scan line, so a 15×3 image costs 15 rays;
+//!   rows differ only in floor / object height / sky. Long walls are cut into 0.5 m pieces so
+//!   the culling stays tight.
+//! * **rapier2d** is not used: nothing here needs a solver (robots block, they do not shove),
+//!   and its fixed per-step cost alone would cap the sim near 10,000×.
 //!
-//! The measured speed is in the README (`bench -- sim`).
+//! Measured (`cargo run --release -p epuck-tools --bin bench -- sim`: one e-puck in `world1`,
+//! IR every 192 ms, the 15×3 camera whenever no obstacle is near, one thread): 148,000–170,000×
+//! real time per core, ≈ 1.1–1.2 µs and ≈ 9,300 instructions per 192 ms control cycle.
 
 pub mod body;
 pub mod controller;
