@@ -24,7 +24,7 @@ use serde::{Deserialize, Serialize};
 use epuckd::antibody::LimitsKind;
 use epuckd::antigen::AntigenScheme;
 use epuckd::ga::checkpoint::Checkpoint;
-use epuckd::ga::evaluation::{EvalConfig, LtlProblem};
+use epuckd::ga::evaluation::{EvalConfig, EvalPath, LtlProblem};
 use epuckd::ga::ltl::Robot;
 use epuckd::ga::plot::write_convergence_png;
 use epuckd::ga::{Ga, GaKnobs, GaParams, GaResult, GenerationRecord, StepOutcome, StoppingRule};
@@ -84,7 +84,8 @@ pub struct Args {
     /// TOML file with `[ga]` (GA knobs) and `[eval]` (perception, RL, sim, camera) sections.
     #[arg(long)]
     pub config: Option<PathBuf>,
-    /// Checkpoint file (default: `<out>.checkpoint.json`).
+    /// Checkpoint file (default: `<out>.checkpoint.json`, removed once the seeds file is
+    /// written; an explicit checkpoint file is kept).
     #[arg(long)]
     pub checkpoint: Option<PathBuf>,
     /// Continue from the checkpoint instead of starting afresh.
@@ -243,9 +244,6 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
         None if args.world == "world2" => StoppingRule::World2,
         None => StoppingRule::World1,
     };
-    if args.through_link {
-        bail!("--through-link is not available yet (needs the link session and virtual robot)");
-    }
     let world = epuck_sim::World::load(&args.world)
         .map_err(|e| anyhow::anyhow!("--world {}: {e}", args.world))?;
     let mut eval = cfg_file.eval.clone();
@@ -259,7 +257,12 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
         knobs: knobs.clone(),
         max_generations: args.max_generations,
     };
-    let problem = LtlProblem::new(&args.world, world, eval, limits, knobs);
+    let path = if args.through_link {
+        EvalPath::ThroughLink
+    } else {
+        EvalPath::Direct
+    };
+    let problem = LtlProblem::new(&args.world, world, eval, limits, knobs).with_path(path);
     let ga = Ga::new(&problem, params).map_err(|e| anyhow::anyhow!("{e}"))?;
     let cp_path = args
         .checkpoint
@@ -319,6 +322,10 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
 
     let seeds = seeds_file(&result, &problem, scheme);
     seeds.save(&args.out).map_err(|e| anyhow::anyhow!("{e}"))?;
+    if args.checkpoint.is_none() && cp_path.exists() {
+        std::fs::remove_file(&cp_path)
+            .with_context(|| format!("cannot remove checkpoint {}", cp_path.display()))?;
+    }
     if let Some(plot) = &args.plot {
         let title = format!(
             "{} {}X{} SEED {} LIMITS {}",
@@ -351,7 +358,11 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
             r.assessed.t, r.assessed.c, r.assessed.f, r.quality, r.z_u, r.z_s
         );
     }
+    let sim_s: f64 = result.history.iter().map(|r| r.sim_s).sum();
+    let evaluations = u64::from(result.generations) * (populations * size) as u64;
+    println!("evaluations={evaluations} sim_s={sim_s:.0}");
     println!("wall_s={wall:.2}");
+    println!("rtf={:.0}", sim_s / wall.max(1e-9));
     println!("seeds={}", args.out.display());
     Ok(ExitCode::SUCCESS)
 }
