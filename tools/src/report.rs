@@ -206,7 +206,8 @@ pub enum Verdict {
     Supported,
     /// Neither supported nor contradicted by the rule.
     PartlySupported,
-    /// A comparison is significantly against it, or none is significantly for it.
+    /// No comparison is significantly for it, or at least as many are significantly against
+    /// it as for it.
     NotSupported,
     /// No data.
     NoData,
@@ -252,7 +253,7 @@ impl Tally {
     pub fn verdict(&self) -> Verdict {
         if self.n == 0 {
             Verdict::NoData
-        } else if self.sig_against > 0 || self.sig_for == 0 {
+        } else if self.sig_for == 0 || self.sig_against >= self.sig_for {
             Verdict::NotSupported
         } else if self.favour == self.n && 2 * self.sig_for >= self.n {
             Verdict::Supported
@@ -369,9 +370,9 @@ pub fn render(ds: &Dataset) -> String {
     let _ = writeln!(
         out,
         "\nHow a verdict is reached: *supported* = every comparison's mean favours the \
-         hypothesis and at least half are significant at 99 %; *not supported* = some \
-         comparison is significantly against it, or none is significantly for it; *partly \
-         supported* otherwise. H3 is *supported* when SIE fails no run in any world, *partly* \
+         hypothesis and at least half are significant at 99 %; *not supported* = none is \
+         significantly for it, or at least as many are significantly against it as for it; \
+         *partly supported* otherwise (mixed evidence: the counts say how mixed). H3 is *supported* when SIE fails no run in any world, *partly* \
          when its failure rate is never above any other system's.\n"
     );
 
@@ -1165,18 +1166,61 @@ fn differences(out: &mut String, ds: &Dataset) {
         .map(|r| 100.0 * r.difference_rate)
         .collect();
     if !sie.is_empty() && !(10.0..=30.0).contains(&mean(&sie)) {
+        // Does SRL match or beat SIE (in q) in most worlds?
+        let srl_wins = STL_WORLDS
+            .iter()
+            .filter(|w| {
+                let a = cell_values(&ds.stl, e, SystemId::Sie, SetId::None, w, Metric::Q);
+                let b = cell_values(&ds.stl, e, SystemId::Srl, SetId::None, w, Metric::Q);
+                !a.is_empty() && !b.is_empty() && mean(&b) <= mean(&a)
+            })
+            .count();
+        let tail = if 2 * srl_wins > STL_WORLDS.len() {
+            format!(
+                " SRL matches or beats SIE in ˢq in {srl_wins} of {} worlds: with so few idiotypic \
+                 differences the idiotypic system mostly acts as its RL-only twin, so H2 has \
+                 little to work with.",
+                STL_WORLDS.len()
+            )
+        } else {
+            " Idiotypic effects are therefore rarer than in the paper; where SIE still beats SRL \
+             they matter even at this rate."
+                .to_string()
+        };
         items.push(format!(
             "Idiotypic difference rate: {:.1} % for SIE and {:.1} % for UIE (mean per run), \
-             against the ≈ 20 % the paper tuned b = 100, k1 = 0.85, k2 = 1.10 to (§6.4). With \
-             so few idiotypic differences the idiotypic systems mostly act as their RL-only \
-             twins; the remaining differences between them are then dominated by the §5.3 \
-             penalties, which are −0.5 with idiotypic effects and −1.0 with RL only, so an \
-             RL-only system abandons a behaviour that wanders without finding the target (250 \
-             readings of antigen 0) or is stuck at obstacles (15 readings) twice as fast. That \
-             is the likely reason SRL does as well as or better than SIE here (H2).",
+             against the ≈ 20 % the paper tuned b = 100, k1 = 0.85, k2 = 1.10 to (§6.4).{tail}",
             mean(&sie),
             if uie.is_empty() { f64::NAN } else { mean(&uie) }
         ));
+    }
+    // Ground-truth contacts far above the IR collision count.
+    for (sys, set) in stl_rows(e) {
+        for w in STL_WORLDS {
+            let cr = cell_rows(&ds.stl, e, sys, set, w);
+            if cr.is_empty() {
+                continue;
+            }
+            let ir = mean(
+                &cr.iter()
+                    .map(|r| f64::from(r.collisions))
+                    .collect::<Vec<_>>(),
+            );
+            let ct = mean(&cr.iter().map(|r| f64::from(r.contacts)).collect::<Vec<_>>());
+            if ct > 10.0 * ir.max(1.0) {
+                items.push(format!(
+                    "{} {} {w}: the simulator counts {ct:.0} physical contacts per run on average \
+                     but the IR sees only {ir:.1} collisions (Vmax ≥ 2400 rising edges, what ˢC \
+                     counts, as on a real robot): the simulator counts a contact at every rising \
+                     edge of touching per 16 ms substep, so a robot sliding along a wall or \
+                     pressing into a corner flickers in and out of contact, and its IR does \
+                     not always reach 2400 there (blind spots between the sensors). ˢC follows \
+                     the paper (IR), so this does not enter the tables.",
+                    sys.label(),
+                    set.label()
+                ));
+            }
+        }
     }
     // HDC much faster than the paper's.
     for w in STL_WORLDS {
