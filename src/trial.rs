@@ -53,22 +53,13 @@ pub fn sense<B: Body + ?Sized>(body: &mut B, req: SensorRequest) -> SensorFrame 
 }
 
 /// How a trial is bounded.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct TrialSettings {
     /// Caps and collision threshold (§6.4: 4000 s, 100 collisions, 2400, ρ = 8).
     pub limits: RunLimits,
     /// End the run at the collision cap (daemon behaviour) instead of continuing until the
     /// target is found or time runs out (the paper's accounting; default false).
     pub stop_at_collision_cap: bool,
-}
-
-impl Default for TrialSettings {
-    fn default() -> Self {
-        TrialSettings {
-            limits: RunLimits::default(),
-            stop_at_collision_cap: false,
-        }
-    }
 }
 
 /// How a trial ended.

@@ -156,9 +156,13 @@ pub const TABLE8: [(&str, &str, [Option<StlMeans>; 3]); 7] = [
     ),
 ];
 
+/// Confidence levels (or failure rates) of one system pair or system per world column:
+/// `[ˢC, ˢT, ˢq]` (Table 9) or `[by ˢC, by ˢT, total]` (Table 10), `None` where not run.
+pub type PerWorld<const N: usize> = [Option<[f64; 3]>; N];
+
 /// Table 9: confidence (%) of the pairwise differences, (system A, system B, set, per world
 /// [ˢC, ˢT, ˢq]) for World 3, World 4, Real World.
-pub const TABLE9: [(&str, &str, &str, [Option<[f64; 3]>; 3]); 12] = [
+pub const TABLE9: [(&str, &str, &str, PerWorld<3>); 12] = [
     (
         "SIE",
         "SRL",
@@ -263,7 +267,7 @@ pub const TABLE9: [(&str, &str, &str, [Option<[f64; 3]>; 3]); 12] = [
 
 /// Table 10: failure rates (%) per world, [by collisions, by time, total], for World 3,
 /// World 4, Real World, then the paper's mean over the worlds.
-pub const TABLE10: [(&str, &str, [Option<[f64; 3]>; 4]); 7] = [
+pub const TABLE10: [(&str, &str, PerWorld<4>); 7] = [
     (
         "SIE",
         "-",

@@ -470,7 +470,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
 
 /// Sort rows into canonical order and reject duplicates (the same trial twice, e.g. from
 /// overlapping shards).
-pub fn canonicalise<T: CsvRow>(rows: &mut Vec<T>, what: &str) -> anyhow::Result<()> {
+pub fn canonicalise<T: CsvRow>(rows: &mut [T], what: &str) -> anyhow::Result<()> {
     rows.sort_by_key(|r| r.key());
     for w in rows.windows(2) {
         if w[0].key() == w[1].key() {

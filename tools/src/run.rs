@@ -440,8 +440,7 @@ pub fn write_outputs(ds: &Dataset, out: &Path) -> anyhow::Result<()> {
     let mut ds = ds.clone();
     canonicalise(&mut ds.stl, files::STL)?;
     canonicalise(&mut ds.ltl, files::LTL)?;
-    ds.history
-        .sort_by(|a, b| (a.key(), a.generation).cmp(&(b.key(), b.generation)));
+    ds.history.sort_by_key(|h| (h.key(), h.generation));
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     write_rows(out, files::STL, &ds.stl)?;
     if !ds.ltl.is_empty() {
