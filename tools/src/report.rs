@@ -31,6 +31,10 @@ pub struct Meta {
     /// Where the seeded systems' behaviour sets came from, per experiment (description and
     /// digest).
     pub seeds: BTreeMap<String, String>,
+    /// Command-line options that change results besides the above (`--config FILE`,
+    /// `--seeds FILE`, `--stop-at-collision-cap`), as given.
+    #[serde(default)]
+    pub options: Vec<String>,
 }
 
 impl Meta {
@@ -41,8 +45,13 @@ impl Meta {
         } else {
             String::new()
         };
+        let mut opts = String::new();
+        for o in &self.options {
+            opts.push(' ');
+            opts.push_str(o);
+        }
         format!(
-            "cargo run --release -p epuck-tools --bin experiments -- run{only} --trials {} --repeats {} --seed {} --out DIR",
+            "cargo run --release -p epuck-tools --bin experiments -- run{only} --trials {} --repeats {} --seed {}{opts} --out DIR",
             self.trials, self.repeats, self.base_seed
         )
     }
@@ -1357,6 +1366,7 @@ mod tests {
                 trials: 4,
                 repeats: 0,
                 seeds: BTreeMap::new(),
+                options: vec![],
             },
             stl,
             ltl: vec![],

@@ -78,6 +78,8 @@ pub struct RunConfig {
     pub settings: TrialSettings,
     /// Show progress bars.
     pub progress: bool,
+    /// Result-changing command-line options, recorded in `meta.json` and the report.
+    pub options: Vec<String>,
 }
 
 /// What a run did.
@@ -427,6 +429,7 @@ pub fn meta_of(cfg: &RunConfig) -> Meta {
         trials: cfg.params.trials,
         repeats: cfg.params.repeats,
         seeds,
+        options: cfg.options.clone(),
     }
 }
 
@@ -488,7 +491,8 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> anyhow::Result<(usize, usize)> {
         let ds = load_dataset(d)?;
         let same = ds.meta.base_seed == all.meta.base_seed
             && ds.meta.trials == all.meta.trials
-            && ds.meta.repeats == all.meta.repeats;
+            && ds.meta.repeats == all.meta.repeats
+            && ds.meta.options == all.meta.options;
         let seeds_agree = ds
             .meta
             .seeds

@@ -70,6 +70,7 @@ fn config(shard: Shard) -> RunConfig {
             ..TrialSettings::default()
         },
         progress: false,
+        options: vec![],
     }
 }
 

@@ -145,6 +145,19 @@ fn run_cmd(a: RunArgs) -> anyhow::Result<()> {
             eprintln!("  done in {:.1} s", t.elapsed().as_secs_f64());
         }
     }
+    let mut options = Vec::new();
+    for (flag, v) in [
+        ("--config", &a.config),
+        ("--seeds", &a.seeds),
+        ("--seeds-nine", &a.seeds_nine),
+    ] {
+        if let Some(p) = v {
+            options.push(format!("{flag} {}", p.display()));
+        }
+    }
+    if a.stop_at_collision_cap {
+        options.push("--stop-at-collision-cap".into());
+    }
     let cfg = RunConfig {
         params,
         shard: a.shard,
@@ -156,6 +169,7 @@ fn run_cmd(a: RunArgs) -> anyhow::Result<()> {
             ..TrialSettings::default()
         },
         progress: !a.quiet,
+        options,
     };
     let stats = run::run(&cfg, &a.out, Some(epuck_tools::ltl::run_ltl_trials))?;
     let wall = start.elapsed().as_secs_f64();
