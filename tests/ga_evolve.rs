@@ -88,7 +88,7 @@ fn resume_after_a_kill_equals_an_uninterrupted_run() {
         &["--populations", "3", "--size", "3", "--resume"],
     );
     assert_ne!(c, 0);
-    assert!(t.contains("params"), "{t}");
+    assert!(t.contains("populations = 2 (this run: 3)"), "{t}");
 }
 
 #[test]
@@ -166,4 +166,91 @@ fn nine_antigens_and_bad_arguments() {
 
 fn image_size(p: &Path) -> u64 {
     std::fs::metadata(p).map(|m| m.len()).unwrap_or(0)
+}
+
+#[test]
+fn resume_after_a_real_sigkill() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("small.toml"), SMALL).unwrap();
+    let args = |out: &str| -> Vec<String> {
+        [
+            "evolve",
+            "--world",
+            "world1",
+            "--seed",
+            "9",
+            "--quiet",
+            "--populations",
+            "2",
+            "--size",
+            "4",
+            "--max-generations",
+            "6",
+            "--config",
+            "small.toml",
+            "--checkpoint",
+            "cp.json",
+            "--out",
+            out,
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect()
+    };
+    let mut child = Command::new(env!("CARGO_BIN_EXE_epuckd"))
+        .current_dir(d)
+        .args(args("killed.json"))
+        .spawn()
+        .unwrap();
+    // Kill -9 as soon as the first checkpoint is on disk (checkpoints are atomic renames,
+    // so whatever is there is complete).
+    let cp = d.join("cp.json");
+    for _ in 0..6000 {
+        if cp.exists() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    assert!(cp.exists(), "no checkpoint appeared");
+    let _ = child.kill();
+    let _ = child.wait();
+    let o = Command::new(env!("CARGO_BIN_EXE_epuckd"))
+        .current_dir(d)
+        .args(args("killed.json"))
+        .arg("--resume")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    std::fs::remove_file(&cp).unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_epuckd"))
+        .current_dir(d)
+        .args(args("straight.json"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(read(d, "killed.json"), read(d, "straight.json"));
+}
+
+#[test]
+fn resume_in_another_world_is_refused_naming_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (c, t) = evolve(d, "w.json", &[&GA[..], &["--halt-after", "1"]].concat());
+    assert_eq!(c, 3, "{t}");
+    let (c, t) = evolve(
+        d,
+        "w.json",
+        &[&GA[..], &["--world", "world2", "--resume"]].concat(),
+    );
+    assert_ne!(c, 0);
+    assert!(
+        t.contains("world = \"world1\" (this run: \"world2\")"),
+        "{t}"
+    );
+    assert!(
+        t.contains("rule = \"world1\" (this run: \"world2\")"),
+        "{t}"
+    );
+    assert_eq!(t.lines().count(), 1, "{t}");
 }

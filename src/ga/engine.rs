@@ -182,6 +182,33 @@ pub struct Ga<'a, P> {
     params: GaParams,
 }
 
+/// Collect `path = a (this run: b)` for every leaf where two JSON values differ.
+fn json_diff(path: &str, a: &serde_json::Value, b: &serde_json::Value, out: &mut Vec<String>) {
+    match (a.as_object(), b.as_object()) {
+        (Some(x), Some(y)) => {
+            let mut keys: Vec<&String> = x.keys().chain(y.keys()).collect();
+            keys.sort();
+            keys.dedup();
+            for k in keys {
+                let p = if path.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{path}.{k}")
+                };
+                let null = serde_json::Value::Null;
+                json_diff(
+                    &p,
+                    x.get(k).unwrap_or(&null),
+                    y.get(k).unwrap_or(&null),
+                    out,
+                );
+            }
+        }
+        _ if a != b => out.push(format!("{path} = {a} (this run: {b})")),
+        _ => {}
+    }
+}
+
 fn rng_for(seed: u64, path: &[u64]) -> ChaCha8Rng {
     ChaCha8Rng::seed_from_u64(derive_seed(seed, path))
 }
@@ -228,34 +255,24 @@ impl<'a, P: Problem> Ga<'a, P> {
         }
     }
 
-    /// Check that a loaded checkpoint belongs to this GA and problem.
+    /// Check that a loaded checkpoint belongs to this GA and problem. The error names every
+    /// differing setting, `path = checkpoint value (this run: value)`.
     pub fn check_resumable(&self, state: &Checkpoint<P::Genome>) -> Result<(), GaError> {
-        let mismatch = |what: &str, have: String, want: String| GaError::Checkpoint {
-            path: "(resume)".into(),
-            why: format!("{what} in the checkpoint is {have} but this run has {want}"),
-        };
-        let (a, b) = (&state.params, &self.params);
-        if a.populations != b.populations
-            || a.size != b.size
-            || a.seed != b.seed
-            || a.rule != b.rule
-            || a.knobs != b.knobs
-        {
-            return Err(mismatch(
-                "params",
-                serde_json::to_string(a).unwrap_or_default(),
-                serde_json::to_string(b).unwrap_or_default(),
-            ));
+        let mut have = state.params.clone();
+        // The generation cap may change on resume; everything else must match.
+        have.max_generations = self.params.max_generations;
+        let mut diffs = Vec::new();
+        let as_json = |p: &GaParams| serde_json::to_value(p).unwrap_or_default();
+        json_diff("", &as_json(&have), &as_json(&self.params), &mut diffs);
+        json_diff("", &state.problem, &self.problem.describe(), &mut diffs);
+        if diffs.is_empty() {
+            Ok(())
+        } else {
+            Err(GaError::Checkpoint {
+                path: "(resume)".into(),
+                why: format!("was made with other settings: {}", diffs.join("; ")),
+            })
         }
-        let want = self.problem.describe();
-        if state.problem != want {
-            return Err(mismatch(
-                "problem",
-                state.problem.to_string(),
-                want.to_string(),
-            ));
-        }
-        Ok(())
     }
 
     /// Evaluate every individual of the state's generation, in parallel; the order of the
@@ -564,6 +581,49 @@ mod tests {
     }
 
     #[test]
+    fn convergence_is_assessed_on_the_right_robots() {
+        // One population: the mean of the five fittest; five populations: the fittest of each.
+        for (pops, size) in [(1usize, 9usize), (5, 3)] {
+            let ga = Ga::new(&Toy, params(pops, size)).unwrap();
+            let s0 = ga.start();
+            let evaluated = ga.evaluate_all(&s0).unwrap();
+            let rec = match ga.step(&s0).unwrap() {
+                StepOutcome::Continue(rec, _) => rec,
+                StepOutcome::Finished(r) => r.history[0].clone(),
+            };
+            let picked: Vec<&Evaluated<Vec<u16>>> = if pops == 1 {
+                ranking(&evaluated[0])
+                    .into_iter()
+                    .take(5)
+                    .map(|i| &evaluated[0][i])
+                    .collect()
+            } else {
+                evaluated.iter().map(|p| &p[ranking(p)[0]]).collect()
+            };
+            assert_eq!(picked.len(), 5);
+            let t = picked.iter().map(|e| e.task_time).sum::<f64>() / 5.0;
+            let c = picked
+                .iter()
+                .map(|e| f64::from(e.outcome.collisions))
+                .sum::<f64>()
+                / 5.0;
+            assert!(
+                (rec.assessed.t - t).abs() < 1e-9,
+                "{pops}: {} vs {t}",
+                rec.assessed.t
+            );
+            assert!((rec.assessed.c - c).abs() < 1e-9);
+            assert!((rec.assessed.f - (t + c)).abs() < 1e-9);
+            let best = evaluated
+                .iter()
+                .flatten()
+                .map(|e| e.fitness)
+                .fold(f64::INFINITY, f64::min);
+            assert_eq!(rec.best.f, best);
+        }
+    }
+
+    #[test]
     fn elitism_keeps_the_best() {
         let mut p = params(1, 8);
         p.knobs.elitism = true;
@@ -591,7 +651,11 @@ mod tests {
         let mut st = ga.start();
         st.params.seed = 7;
         let e = ga.check_resumable(&st).unwrap_err().to_string();
-        assert!(e.contains("params"), "{e}");
+        assert!(e.contains("seed = 7 (this run: 42)"), "{e}");
+        // A different generation cap is allowed.
+        let mut st = ga.start();
+        st.params.max_generations = Some(99);
+        ga.check_resumable(&st).unwrap();
     }
 
     #[test]
