@@ -10,6 +10,7 @@
 //! [`TrialSettings::stop_at_collision_cap`] a run ends at the collision cap instead (the
 //! daemon's behaviour, which protects a real robot).
 //!
+//! Frames are read with the GA's [`sense`] (the same camera request as its evaluations).
 //! Collisions are counted with the daemon's [`RunTracker`] (rising edges of max(IR) ≥ 2400,
 //! what a real robot can count); physical contacts come from the simulator's supervisor.
 //! Sans-IO and deterministic: no clock, no I/O; the controller carries its own seeded RNG.
@@ -18,39 +19,7 @@ use epuck_sim::{Body, CONTROL_PERIOD, Sim};
 
 use crate::controller::{Controller, run_cycle};
 use crate::daemon::runs::{CycleObservation, Outcome, RunLimits, RunTracker};
-use crate::frame::{CameraImage, SensorFrame, SensorRequest};
-
-/// The paper's camera grid: 15 × 3 pixels over 0.3 rad (§4.1).
-pub const CAMERA: (u16, u16, f32) = (15, 3, 0.3);
-
-/// Read what `req` asks for from a simulated body (the direct sim path of the cycle).
-pub fn sense<B: Body + ?Sized>(body: &mut B, req: SensorRequest) -> SensorFrame {
-    let mut frame = SensorFrame::default();
-    if req.proximity {
-        frame.proximity = body.proximity();
-    }
-    if req.ambient {
-        frame.ambient = Some(body.ambient());
-    }
-    if req.camera {
-        let (w, h, fov) = CAMERA;
-        let px = body.camera(w, h, fov);
-        frame.image = Some(CameraImage {
-            width: w,
-            height: h,
-            rgb: px
-                .iter()
-                .map(|v| CameraImage::rgb565_to_rgb888((v >> 8) as u8, *v as u8))
-                .collect(),
-        });
-        frame.image_captured_at = Some(body.sim_time());
-    }
-    if req.steps {
-        let s = body.steps();
-        frame.steps = Some([i64::from(s[0]), i64::from(s[1])]);
-    }
-    frame
-}
+use crate::ga::evaluation::{CameraSpec, sense};
 
 /// How a trial is bounded.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -60,6 +29,9 @@ pub struct TrialSettings {
     /// End the run at the collision cap (daemon behaviour) instead of continuing until the
     /// target is found or time runs out (the paper's accounting; default false).
     pub stop_at_collision_cap: bool,
+    /// The camera request (default: the GA's, 15 × 3 over what `J,1,15,3,15` covers on a real
+    /// e-puck, so direct path = wire path).
+    pub camera: CameraSpec,
 }
 
 /// How a trial ended.
@@ -112,7 +84,12 @@ pub fn run_stl_trial<C: Controller + ?Sized>(
     let start = sim.sim_time();
     let end = loop {
         let mut command = None;
-        let step = run_cycle(controller, |req| sense(sim, req), |cmd| command = Some(cmd));
+        let camera = settings.camera;
+        let step = run_cycle(
+            controller,
+            |req| sense(sim, req, &camera),
+            |cmd| command = Some(cmd),
+        );
         if let Some(cmd) = command {
             sim.set_wheel_speeds(cmd.left, cmd.right);
         }
@@ -156,7 +133,7 @@ mod tests {
     use crate::config::Config;
     use crate::controller::HandDesignedController;
     use crate::controller::{Step, StepRecord};
-    use crate::frame::WheelCommand;
+    use crate::frame::{SensorFrame, SensorRequest, WheelCommand};
     use epuck_sim::World;
 
     /// Drives straight ahead forever and never finds anything.
