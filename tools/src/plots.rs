@@ -324,7 +324,7 @@ pub fn convergence_plot(ds: &Dataset, world: &str, path: &Path) -> anyhow::Resul
     let (left, right, top, gapy, ph) = (64i64, 16i64, 24i64, 36i64, 220i64);
     let pw = 560i64;
     let width = left + pw + right;
-    let height = top + ph + gapy + ph + 30;
+    let height = top + ph + gapy + ph + 34;
     let mut c = Canvas::new(width as u32, height as u32);
     let xpix = |g: u32| left + (f64::from(g) / f64::from(gmax) * pw as f64).round() as i64;
     let fstep = nice_step(fmax, 5.0);
@@ -360,7 +360,13 @@ pub fn convergence_plot(ds: &Dataset, world: &str, path: &Path) -> anyhow::Resul
     c.outline(left, top, left + pw, top + ph, BLACK);
     c.outline(left, top2, left + pw, top2 + ph, BLACK);
     c.text(left, 6, &format!("{} FITNESS", world.to_uppercase()), BLACK);
-    c.text(left, top + ph + 14, "Z %", BLACK);
+    c.text(left, top + ph + 14, "DIVERSITY Z %", BLACK);
+    c.text(
+        left + pw - Canvas::text_width("GENERATION"),
+        top2 + ph + 20,
+        "GENERATION",
+        BLACK,
+    );
     for (i, v) in &series {
         let col = scheme_colour(*i);
         let faint = Rgb([
