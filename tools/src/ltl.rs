@@ -201,7 +201,7 @@ pub fn evolve_stl_seeds(
     let (run, problem) = run_ga("world1", eval, LimitsKind::Stl, params)?;
     let file = seeds_file(&run.result, problem.inner(), scheme);
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
-    let path = out.join(format!("seeds-{}.json", e.name()));
+    let path = out.join(crate::run::seeds_file_name(e.name()));
     file.save(&path).map_err(|e| anyhow::anyhow!("{e}"))?;
     Ok(SeedsSource {
         file,

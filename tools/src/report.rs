@@ -68,6 +68,36 @@ pub struct Dataset {
     pub ltl: Vec<LtlRow>,
     /// GA generations, canonical order.
     pub history: Vec<HistoryRow>,
+    /// The seeds files of the seeded systems per experiment (`seeds-<experiment>.json`).
+    pub seeds_files: BTreeMap<String, epuckd::seeds::SeedsFile>,
+}
+
+/// How the GA that evolved an experiment's seeds ended (§6.4 criterion:
+/// `g > 0 AND T < 500 AND C < 25`, or the cap `g > 30`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SeedNote {
+    /// The GA's stop reason (`stl_target`, `generation_limit`, …).
+    pub stop_reason: String,
+    /// Generations run.
+    pub generations: u32,
+    /// Mean ᴸT of the five chosen sets.
+    pub t: f64,
+    /// Mean ᴸC of the five chosen sets.
+    pub c: f64,
+}
+
+impl SeedNote {
+    /// Read from a seeds file's `knobs` (as written by the GA); `None` when absent.
+    pub fn from_seeds(f: &epuckd::seeds::SeedsFile) -> Option<SeedNote> {
+        let k = &f.knobs;
+        let a = k.get("assessed")?;
+        Some(SeedNote {
+            stop_reason: k.get("stop_reason")?.as_str().unwrap_or("none").to_string(),
+            generations: f.generations,
+            t: a.get("T")?.as_f64()?,
+            c: a.get("C")?.as_f64()?,
+        })
+    }
 }
 
 /// The three STL metrics.
@@ -356,6 +386,14 @@ pub fn render(ds: &Dataset) -> String {
         let _ = writeln!(out, "Behaviour sets of the seeded systems:\n");
         for (k, v) in &m.seeds {
             let _ = writeln!(out, "* `{k}`: {v}");
+            if let Some(n) = ds.seeds_files.get(k).and_then(SeedNote::from_seeds) {
+                let _ = writeln!(
+                    out,
+                    "  — the GA stopped by `{}` after {} generations; the five chosen sets' mean \
+                     ᴸT = {:.0} s, ᴸC = {:.1} (§6.4 target: ᴸT < 500 and ᴸC < 25).",
+                    n.stop_reason, n.generations, n.t, n.c
+                );
+            }
         }
         let _ = writeln!(out);
     }
@@ -468,7 +506,8 @@ fn ltl_section(out: &mut String, ds: &Dataset) {
         let _ = writeln!(out);
         let _ = writeln!(
             out,
-            "### Table 7, {world}: confidence (%) single vs five populations, ours (paper)\n"
+            "### Table 7, {world}: confidence (%) single vs five populations, ours (paper); † = the \
+             five populations are worse (slower, higher ᴸq or lower diversity)\n"
         );
         let _ = writeln!(
             out,
@@ -481,12 +520,22 @@ fn ltl_section(out: &mut String, ds: &Dataset) {
             let pv = if wi == 0 { w1 } else { w2 };
             let mut cells = Vec::new();
             for (k, (_, f, _)) in LTL_METRICS.iter().enumerate() {
-                let t = t_test(
-                    &ltl_values(ds, world, a, *f),
-                    &ltl_values(ds, world, b, *f),
-                    TTestKind::Student,
-                );
-                cells.push(format!("{} ({})", fmt_conf(t), paper_conf(Some(pv[k]))));
+                let (va, vb) = (ltl_values(ds, world, a, *f), ltl_values(ds, world, b, *f));
+                let t = t_test(&va, &vb, TTestKind::Student);
+                // τ and ᴸq: lower is better; Z: higher is better.
+                let five_worse = !va.is_empty()
+                    && !vb.is_empty()
+                    && if k < 2 {
+                        mean(&vb) > mean(&va)
+                    } else {
+                        mean(&vb) < mean(&va)
+                    };
+                let dagger = if five_worse { "†" } else { "" };
+                cells.push(format!(
+                    "{}{dagger} ({})",
+                    fmt_conf(t),
+                    paper_conf(Some(pv[k]))
+                ));
             }
             let _ = writeln!(out, "| {single} | {multi} | {} |", cells.join(" | "));
         }
@@ -991,19 +1040,28 @@ fn verdicts(ds: &Dataset) -> Vec<(&'static str, &'static str, Verdict, String)> 
         }
     }
     let t4 = Tally::of(&h4);
-    let sie4: Vec<Comparison> = h4
-        .iter()
-        .filter(|c| c.what.starts_with("SIE"))
-        .cloned()
-        .collect();
+    let part = |p: &[&str]| -> Vec<Comparison> {
+        h4.iter()
+            .filter(|c| p.iter().any(|x| c.what.starts_with(x)))
+            .cloned()
+            .collect()
+    };
+    let seeded4 = Tally::of(&part(&["SIE", "SRL"]));
+    let unseeded4 = Tally::of(&part(&["UIE", "URL"]));
     v.push((
         "H4",
         "task performance improves with nine antigens instead of eight",
         t4.verdict(),
         format!(
-            "nine vs eight for SIE, SRL, UIE R1, URL R1, ˢC/ˢT/ˢq in each world: {}. SIE alone: {}.",
+            "nine vs eight for SIE, SRL, UIE R1, URL R1, ˢC/ˢT/ˢq in each world: {}. Seeded \
+             systems (their seeds come from a separate nine-antigen GA run, so the seed set \
+             changes with the antigen space, as in the paper): {}. Unseeded systems (the same \
+             R1 extended by the new antigen, so only the antigen space changes): {} — {} on \
+             its own.",
             t4.describe(),
-            Tally::of(&sie4).describe()
+            seeded4.describe(),
+            unseeded4.describe(),
+            unseeded4.verdict().label()
         ),
     ));
     v
@@ -1160,6 +1218,67 @@ fn differences(out: &mut String, ds: &Dataset) {
                 "Scale: our mean ˢT is on average {r:.2}× the paper's (over all systems and worlds)."
             ));
         }
+    }
+    // Seeds that missed the §6.4 target.
+    for (k, f) in &ds.seeds_files {
+        if let Some(n) = SeedNote::from_seeds(f)
+            && n.stop_reason == "generation_limit"
+        {
+            items.push(format!(
+                "Seeds ({k}): the GA that evolved them stopped at the g > 30 cap without \
+                 meeting the §6.4 target (its five sets average ᴸT = {:.0} s, ᴸC = {:.1}; target \
+                 ᴸT < 500, ᴸC < 25), so SIE and SRL start from weaker behaviours than the \
+                 paper's. One GA run decides every seeded result; compare the other \
+                 experiment's seeded systems, whose GA may have met the target.",
+                n.t, n.c
+            ));
+        }
+    }
+    // LTL: Table 7 calls and direction.
+    let mut ltl_flips = Vec::new();
+    for (wi, world) in crate::plan::LTL_WORLDS.iter().enumerate() {
+        for (single, multi, w1, w2) in paper::TABLE7 {
+            let (Ok(a), Ok(b)) = (single.parse::<Scheme>(), multi.parse::<Scheme>()) else {
+                continue;
+            };
+            let pv = if wi == 0 { w1 } else { w2 };
+            for (k, (name, f, _)) in LTL_METRICS.iter().enumerate() {
+                let (va, vb) = (ltl_values(ds, world, a, *f), ltl_values(ds, world, b, *f));
+                let Some(t) = t_test(&va, &vb, TTestKind::Student) else {
+                    continue;
+                };
+                let five_worse = if k < 2 {
+                    mean(&vb) > mean(&va)
+                } else {
+                    mean(&vb) < mean(&va)
+                };
+                let ours = t.significant_at(SIGNIFICANCE_PCT);
+                if ours != (pv[k] >= SIGNIFICANCE_PCT) || (ours && five_worse) {
+                    ltl_flips.push(format!(
+                        "{world} {single} vs {multi} {name}: ours {:.1}{} vs paper {}",
+                        t.confidence_pct(),
+                        if five_worse {
+                            " (five populations worse)"
+                        } else {
+                            ""
+                        },
+                        pv[k]
+                    ));
+                }
+            }
+        }
+    }
+    if !ltl_flips.is_empty() {
+        items.push(format!(
+            "Table 7: {} significance calls differ from the paper's — {}. Likely reasons: the \
+             GA's open rules (algorithm-notes §5: failure time = limit + penalty, relative \
+             |Δf| tolerance, no elitism) and our worlds. Five populations of five assess the \
+             fittest robot of each population, so one population that has not yet reached the \
+             finish line (task time 1250 s + a door penalty) drags ᴸq up, and reaching the \
+             criteria in every population takes more generations (τ).",
+            ltl_flips.len(),
+            ltl_flips.join("; ")
+        ));
     }
     // Idiotypic difference rate (the paper tuned b, k1, k2 for ≈ 20 %, §6.4).
     let sie: Vec<f64> = ds
@@ -1371,6 +1490,7 @@ mod tests {
             stl,
             ltl: vec![],
             history: vec![],
+            seeds_files: BTreeMap::new(),
         }
     }
 

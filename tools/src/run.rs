@@ -379,11 +379,23 @@ pub fn run(cfg: &RunConfig, out: &Path, ltl: Option<LtlRunner>) -> anyhow::Resul
     };
     let stl = run_stl_trials(cfg, &specs)?;
     let sim_s = stl.iter().map(|r| r.t_s).sum();
+    let mut seeds_files = BTreeMap::new();
+    for (e, s) in [
+        (Experiment::Stl, cfg.seeds_stl.as_ref()),
+        (Experiment::Nine, cfg.seeds_nine.as_ref()),
+    ] {
+        if let Some(s) = s
+            && cfg.params.experiments.contains(&e)
+        {
+            seeds_files.insert(e.name().to_string(), s.file.clone());
+        }
+    }
     let ds = Dataset {
         meta: meta_of(cfg),
         stl,
         ltl: ltl_rows,
         history,
+        seeds_files,
     };
     write_outputs(&ds, out)?;
     Ok(RunStats {
@@ -450,6 +462,10 @@ pub fn write_outputs(ds: &Dataset, out: &Path) -> anyhow::Result<()> {
         write_rows(out, files::LTL, &ds.ltl)?;
         write_rows(out, files::HISTORY, &ds.history)?;
     }
+    for (k, f) in &ds.seeds_files {
+        f.save(&out.join(seeds_file_name(k)))
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
+    }
     let meta = serde_json::to_string_pretty(&ds.meta)? + "\n";
     write_atomic(&out.join(files::META), meta.as_bytes())?;
     write_report(&ds, out)
@@ -459,6 +475,11 @@ pub fn write_outputs(ds: &Dataset, out: &Path) -> anyhow::Result<()> {
 pub fn write_report(ds: &Dataset, out: &Path) -> anyhow::Result<()> {
     write_atomic(&out.join(files::REPORT), render(ds).as_bytes())?;
     crate::plots::write_all(ds, out)
+}
+
+/// `seeds-<experiment>.json`.
+pub fn seeds_file_name(experiment: &str) -> String {
+    format!("seeds-{experiment}.json")
 }
 
 /// Read the data set of an output directory.
@@ -473,7 +494,15 @@ pub fn load_dataset(dir: &Path) -> anyhow::Result<Dataset> {
         stl: read_csv(&dir.join(files::STL))?,
         ltl: read_csv(&dir.join(files::LTL))?,
         history: read_csv(&dir.join(files::HISTORY))?,
+        seeds_files: BTreeMap::new(),
     };
+    for e in [Experiment::Stl, Experiment::Nine] {
+        let p = dir.join(seeds_file_name(e.name()));
+        if p.exists() {
+            let f = SeedsFile::load(&p).map_err(|e| anyhow::anyhow!("{e}"))?;
+            ds.seeds_files.insert(e.name().to_string(), f);
+        }
+    }
     canonicalise(&mut ds.stl, files::STL)?;
     canonicalise(&mut ds.ltl, files::LTL)?;
     Ok(ds)
@@ -515,6 +544,9 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> anyhow::Result<(usize, usize)> {
             }
         }
         all.meta.seeds.extend(ds.meta.seeds);
+        for (k, f) in ds.seeds_files {
+            all.seeds_files.entry(k).or_insert(f);
+        }
         all.stl.extend(ds.stl);
         all.ltl.extend(ds.ltl);
         all.history.extend(ds.history);
