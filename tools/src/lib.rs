@@ -2,6 +2,8 @@
 //!
 //! The `experiments` binary reproduces the paper's §6 (Tables 6–10, H1–H4):
 //! * [`plan`] — the canonical trial list, `--shard K/N` slices and per-trial seeds;
+//! * [`run`] — running a sweep or shard in parallel, merging shards, writing the outputs;
+//! * [`ltl`] — the GA runs of Tables 6 and 7 and the GA that evolves the STL seeds (§6.4);
 //! * [`record`] — the CSV row types (one row per trial) and atomic file writing;
 //! * [`stats`] — two-tailed t-tests (Student and Welch) and summaries;
 //! * [`paper`] — the paper's Tables 6–10 as data;

@@ -1004,8 +1004,24 @@ fn verdicts(ds: &Dataset) -> Vec<(&'static str, &'static str, Verdict, String)> 
         Verdict::NotSupported
     };
     let mut z = String::new();
+    let nine: Vec<String> = STL_WORLDS
+        .iter()
+        .filter_map(|w| {
+            failure_rates(
+                &cell_rows(&ds.stl, Experiment::Nine, SystemId::Sie, SetId::None, w),
+                &caps,
+            )
+            .map(|r| format!("{:.0} % in {w}", r[2]))
+        })
+        .collect();
+    if !nine.is_empty() {
+        z = format!(
+            " With the nine-antigen seeds (another GA run) SIE fails {}.",
+            nine.join(", ")
+        );
+    }
     if !ds.meta.seeds.is_empty() {
-        z = " Seeds: see the behaviour-set provenance above.".into();
+        z.push_str(" Seeds: see the behaviour-set provenance above.");
     }
     v.push((
         "H3",
