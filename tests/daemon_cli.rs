@@ -1,5 +1,7 @@
 //! The built `epuckd` binary: bad input exits ≠ 0 with one line naming the problem.
 
+mod daemon_support;
+
 use std::path::Path;
 use std::process::{Command, Output};
 
@@ -24,6 +26,48 @@ fn assert_one_line_error(out: &Output, needles: &[&str]) {
     for n in needles {
         assert!(stderr.contains(n), "{n:?} not in {stderr:?}");
     }
+}
+
+#[test]
+fn bad_seeds_file_is_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let seeds = dir.path().join("seeds.json");
+    daemon_support::write_seeds(&seeds, 1);
+    // An out-of-limit speed in set 2, antigen 5.
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&seeds).unwrap()).unwrap();
+    v["sets"][2]["antibodies"][5]["S"] = serde_json::json!(9999);
+    std::fs::write(&seeds, v.to_string()).unwrap();
+    let out = epuckd(dir.path(), &["--transport", "sim", "--seeds", "seeds.json"]);
+    assert_one_line_error(&out, &["seeds.json", "sets[2].antibodies[5]", "9999"]);
+
+    // Truncated.
+    std::fs::write(&seeds, "{\"format\": \"epuckd-seeds/1\", \"sets\": [").unwrap();
+    let out = epuckd(dir.path(), &["--transport", "sim", "--seeds", "seeds.json"]);
+    assert_one_line_error(&out, &["seeds.json"]);
+
+    // Missing.
+    let out = epuckd(dir.path(), &["--transport", "sim", "--seeds", "nope.json"]);
+    assert_one_line_error(&out, &["nope.json"]);
+}
+
+#[test]
+fn bad_state_file_is_named() {
+    let dir = tempfile::tempdir().unwrap();
+    daemon_support::write_seeds(&dir.path().join("seeds.json"), 1);
+    std::fs::write(dir.path().join("state.json"), "{\"format\": 3}").unwrap();
+    let out = epuckd(
+        dir.path(),
+        &[
+            "--transport",
+            "sim",
+            "--seeds",
+            "seeds.json",
+            "--state",
+            "state.json",
+        ],
+    );
+    assert_one_line_error(&out, &["state.json"]);
 }
 
 #[test]
@@ -78,4 +122,145 @@ fn bad_speed_on_the_command_line_names_the_flag() {
     assert_one_line_error(&out, &["--speed", "-3"]);
     let out = epuckd(dir.path(), &["--port", "/dev/null", "--fast"]);
     assert_one_line_error(&out, &["--fast", "sim"]);
+}
+
+#[test]
+fn shipped_config_documents_the_daemon_defaults() {
+    let text = include_str!("../config/epuckd.toml");
+    let cfg: epuckd::config::Config = toml::from_str(text).expect("config/epuckd.toml parses");
+    assert_eq!(cfg.daemon, epuckd::daemon::DaemonConfig::default());
+}
+
+#[test]
+fn command_line_overrides_the_file() {
+    // The file says sim with 3 runs of the HDC; the command line asks for 1 run: the run
+    // count comes from the command line, the rest from the file.
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("epuckd.toml");
+    std::fs::write(
+        &cfg,
+        "[daemon]\ntransport = \"sim\"\nsystem = \"hdc\"\nruns = 3\nfast = true\n",
+    )
+    .unwrap();
+    let out = epuckd(
+        dir.path(),
+        &["--config", cfg.to_str().unwrap(), "--runs", "1"],
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(
+        stdout.lines().filter(|l| l.starts_with("run ")).count(),
+        1,
+        "{stdout}"
+    );
+    assert!(stdout.contains("total: runs=1"), "{stdout}");
+}
+
+/// The README's first command (from a checkout: config/epuckd.toml and the shipped
+/// config/seeds.json), in virtual time: one summary line per run, each within the §6.4 caps,
+/// then the total. (Whether the shipped seeds find the ball is the GA's business; the SIE
+/// finding it is tested in daemon_link.rs.)
+#[test]
+fn readme_first_command_with_the_shipped_seeds() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let out = epuckd(root, &["--transport", "sim", "--fast", "--runs", "2"]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let runs: Vec<&str> = stdout.lines().filter(|l| l.starts_with("run ")).collect();
+    assert_eq!(runs.len(), 2, "{stdout}");
+    for (i, r) in runs.iter().enumerate() {
+        assert!(r.starts_with(&format!("run {} ", i + 1)), "{r}");
+        assert!(
+            [" found: ", " time_cap: ", " collision_cap: "]
+                .iter()
+                .any(|o| r.contains(o)),
+            "{r}"
+        );
+    }
+    assert!(stdout.contains("total: runs=2 "), "{stdout}");
+}
+
+/// Type=notify: READY, watchdog pings from the loop, STATUS with the run summary, STOPPING —
+/// received on a stand-in for systemd's notify socket.
+#[test]
+fn systemd_notifications() {
+    use std::os::unix::net::UnixDatagram;
+    let dir = tempfile::tempdir().unwrap();
+    let sock_path = dir.path().join("notify.sock");
+    let sock = UnixDatagram::bind(&sock_path).unwrap();
+    sock.set_read_timeout(Some(std::time::Duration::from_secs(60)))
+        .unwrap();
+    // Read as the daemon writes (a full socket queue would block the sender).
+    let reader = std::thread::spawn(move || {
+        let mut msgs = Vec::new();
+        let mut buf = [0u8; 4096];
+        while let Ok(n) = sock.recv(&mut buf) {
+            let m = String::from_utf8_lossy(&buf[..n]).into_owned();
+            let last = m.contains("STOPPING=1");
+            msgs.push(m);
+            if last {
+                break;
+            }
+        }
+        msgs
+    });
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let out = Command::new(env!("CARGO_BIN_EXE_epuckd"))
+        .args(["--transport", "sim", "--fast", "--runs", "1"])
+        .current_dir(root)
+        .env("RUST_LOG", "off")
+        .env("NOTIFY_SOCKET", &sock_path)
+        .env("WATCHDOG_USEC", "2000000")
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let msgs = reader.join().unwrap();
+    let all = msgs.join("\n");
+    assert!(msgs[0].contains("READY=1"), "{all}");
+    assert!(msgs.iter().any(|m| m.contains("WATCHDOG=1")), "{all}");
+    assert!(all.contains("STATUS=run 1 "), "{all}");
+    assert!(msgs.last().unwrap().contains("STOPPING=1"), "{all}");
+}
+
+/// `--state` across a restart with the *shipped* seeds (which contain §6.4 STL reverse turns,
+/// S 300–400).
+#[test]
+fn state_survives_a_restart_with_the_shipped_seeds() {
+    let dir = tempfile::tempdir().unwrap();
+    let state = dir.path().join("state.json");
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let args = [
+        "--transport",
+        "sim",
+        "--fast",
+        "--runs",
+        "1",
+        "--state",
+        state.to_str().unwrap(),
+    ];
+    let first = epuckd(root, &args);
+    assert!(
+        first.status.success(),
+        "{}",
+        String::from_utf8_lossy(&first.stderr)
+    );
+    let second = epuckd(root, &args);
+    assert!(
+        second.status.success(),
+        "{}",
+        String::from_utf8_lossy(&second.stderr)
+    );
+    assert!(String::from_utf8_lossy(&second.stdout).starts_with("run 2 "));
 }

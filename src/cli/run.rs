@@ -7,10 +7,17 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
+use std::io::Write;
+
 use anyhow::{Context, anyhow};
 use clap::ValueEnum;
+use tokio::sync::mpsc;
 
-use epuckd::daemon::config::{self as dconf, DaemonConfig, Pace, SystemKind, TransportKind};
+use epuckd::config::Config;
+use epuckd::daemon::config::{self as dconf, Pace, SystemKind, TransportKind};
+use epuckd::daemon::launch::{self, LaunchOptions};
+use epuckd::daemon::notify::Notifier;
+use epuckd::daemon::signals;
 use epuckd::frame::RobotModel;
 
 /// Robot generation on the command line.
@@ -101,34 +108,24 @@ pub struct Args {
 pub struct Resolved {
     /// The config file read, if any.
     pub file: Option<PathBuf>,
-    /// The `[daemon]` section after the command line was applied.
-    pub daemon: DaemonConfig,
-    /// The whole file's TOML (other sections are the learning core's).
-    pub table: toml::Table,
+    /// Every knob; `config.daemon` has the command line applied.
+    pub config: Config,
 }
 
-/// Read the config file (if any) into its TOML table and `[daemon]` section.
-fn read_config_file(path: &Path) -> anyhow::Result<(toml::Table, DaemonConfig)> {
+/// Read, parse and validate the config file; relative `[daemon]` paths are made relative
+/// to the file's directory.
+fn read_config_file(path: &Path) -> anyhow::Result<Config> {
     let src = std::fs::read_to_string(path).with_context(|| path.display().to_string())?;
-    let table: toml::Table =
+    let mut cfg: Config =
         toml::from_str(&src).map_err(|e| anyhow!(dconf::toml_error_line(path, &src, &e)))?;
-    // Only `[daemon]` here (without flatten, so errors keep line and column); the other
-    // sections belong to the learning core's `Config`.
-    #[derive(serde::Deserialize)]
-    struct Top {
-        #[serde(default)]
-        daemon: Option<DaemonConfig>,
-    }
-    let top: Top =
-        toml::from_str(&src).map_err(|e| anyhow!(dconf::toml_error_line(path, &src, &e)))?;
-    let mut daemon = top.daemon.unwrap_or_default();
-    let base = path.parent().unwrap_or(Path::new("."));
-    daemon.resolve_paths(if base.as_os_str().is_empty() {
-        Path::new(".")
-    } else {
-        base
-    });
-    Ok((table, daemon))
+    cfg.validate()
+        .map_err(|msg| anyhow!("{}: {msg}", path.display()))?;
+    let base = match path.parent() {
+        Some(b) if !b.as_os_str().is_empty() => b,
+        _ => Path::new("."),
+    };
+    cfg.daemon.resolve_paths(base);
+    Ok(cfg)
 }
 
 /// The command-line flag that sets a `[daemon]` field, when it was given.
@@ -174,10 +171,11 @@ pub fn resolve(args: &Args) -> anyhow::Result<Resolved> {
         Some(p) => Some(p.clone()),
         None => dconf::default_config_path(),
     };
-    let (table, mut d) = match &file {
+    let mut cfg = match &file {
         Some(p) => read_config_file(p)?,
-        None => (toml::Table::new(), DaemonConfig::default()),
+        None => Config::default(),
     };
+    let d = &mut cfg.daemon;
     if file.is_none() {
         // No config anywhere: the shipped seeds next to a checkout's config dir.
         d.seeds = PathBuf::from("config/seeds.json");
@@ -241,25 +239,24 @@ pub fn resolve(args: &Args) -> anyhow::Result<Resolved> {
         };
         return Err(anyhow!(origin));
     }
-    Ok(Resolved {
-        file,
-        daemon: d,
-        table,
-    })
+    Ok(Resolved { file, config: cfg })
 }
 
 /// Entry point of the default command.
 pub fn main(args: Args) -> anyhow::Result<ExitCode> {
     let resolved = resolve(&args)?;
     init_logging();
-    let pace = resolved.daemon.pace().map_err(|e| anyhow!(e))?;
+    let pace = resolved.config.daemon.pace().map_err(|e| anyhow!(e))?;
     let mut rt = tokio::runtime::Builder::new_current_thread();
     rt.enable_all();
     if pace == Pace::Fast {
         rt.start_paused(true);
     }
     let rt = rt.build().context("starting the tokio runtime")?;
-    rt.block_on(epuckd_run(resolved, pace))
+    // The timer driver started just now: the loop puts its ticks on the driver's 64 ms
+    // wheel boundaries from here (one wake-up per cycle instead of two).
+    let origin = (pace != Pace::Fast).then(tokio::time::Instant::now);
+    rt.block_on(epuckd_run(resolved, origin))
 }
 
 fn init_logging() {
@@ -268,6 +265,7 @@ fn init_logging() {
     let builder = tracing_subscriber::fmt()
         .with_env_filter(filter)
         .with_writer(std::io::stderr)
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
         .with_target(false);
     // Under systemd the journal adds its own timestamps.
     let _ = if std::env::var_os("JOURNAL_STREAM").is_some() {
@@ -277,12 +275,32 @@ fn init_logging() {
     };
 }
 
-async fn epuckd_run(resolved: Resolved, _pace: Pace) -> anyhow::Result<ExitCode> {
-    let Resolved {
-        file,
-        daemon,
-        table,
-    } = resolved;
-    let _ = (file, daemon, table);
-    anyhow::bail!("the daemon is being wired to the learning core and the link (in progress)")
+async fn epuckd_run(
+    resolved: Resolved,
+    wheel_origin: Option<tokio::time::Instant>,
+) -> anyhow::Result<ExitCode> {
+    let Resolved { file, config } = resolved;
+    if let Some(f) = &file {
+        tracing::debug!("config {}", f.display());
+    }
+    let (tx, rx) = mpsc::unbounded_channel();
+    signals::forward_signals(tx).context("installing signal handlers")?;
+    // Summaries go to stdout, unless the telemetry does.
+    let out: Box<dyn Write + Send> = if config.daemon.telemetry.as_deref() == Some(Path::new("-")) {
+        Box::new(std::io::stderr())
+    } else {
+        Box::new(std::io::stdout())
+    };
+    let opts = LaunchOptions {
+        notifier: Notifier::from_env(),
+        out,
+        wheel_origin,
+        ..LaunchOptions::default()
+    };
+    // Library errors carry their cause in one line already: print them as they are.
+    launch::spawn(config, rx, opts)
+        .await
+        .context("the daemon task")?
+        .map_err(|e| anyhow!("{e}"))?;
+    Ok(ExitCode::SUCCESS)
 }

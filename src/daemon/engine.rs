@@ -37,6 +37,12 @@ pub trait Arena {
     fn run_time(&self) -> Duration;
     /// Re-place robot, target and obstacles for the next run (the supervisor, §6.4).
     fn next_run(&mut self);
+    /// A run starts now: its clock starts from zero.
+    fn begin_run(&mut self) {}
+    /// Physical contacts in the current run (ground truth), when the arena knows them.
+    fn contacts(&self) -> Option<u32> {
+        None
+    }
 }
 
 /// How the next run starts after one ends.
@@ -84,6 +90,37 @@ pub struct LoopSettings {
     pub state_path: Option<PathBuf>,
     /// Record every cycle's timing in [`Report::timing`] (the loop bench).
     pub record_timing: bool,
+    /// The instant the runtime's timer driver started (taken right after building the
+    /// runtime), to put the ticks on tokio's 64 ms timer-wheel boundaries; `None`: no
+    /// alignment. See [`aligned_start`].
+    pub wheel_origin: Option<Instant>,
+}
+
+/// Granularity of the second level of tokio's timer wheel (64 slots of 1 ms).
+const WHEEL_LEVEL1: Duration = Duration::from_millis(64);
+/// How far before a wheel boundary an aligned tick is scheduled.
+const ALIGN_MARGIN: Duration = Duration::from_micros(100);
+
+/// The first tick at or after `now` that falls exactly on a 64 ms boundary of tokio's timer
+/// wheel (counted from `origin`, the driver's start), when `period` is a multiple of 64 ms
+/// (192 ms is 3 × 64).
+///
+/// A timer more than 64 ms away sits in the wheel's second level; the driver wakes at the
+/// start of its 64 ms slot and then again at the deadline. A deadline *on* the slot start
+/// fires at the first wake-up: one sleep per cycle instead of two. Deadlines are rounded up
+/// to the next millisecond, hence a 100 µs margin (for the time between the driver's start
+/// and the caller's reading of `origin`).
+pub fn aligned_start(origin: Instant, now: Instant, period: Duration) -> Instant {
+    if period.is_zero() || !period.as_micros().is_multiple_of(WHEEL_LEVEL1.as_micros()) {
+        return now;
+    }
+    let since = now.saturating_duration_since(origin);
+    let slots = since.as_micros().div_ceil(WHEEL_LEVEL1.as_micros()) as u32;
+    let mut start = origin + WHEEL_LEVEL1 * slots - ALIGN_MARGIN;
+    if start < now {
+        start += WHEEL_LEVEL1;
+    }
+    start
 }
 
 /// When one cycle ran, for the loop bench.
@@ -129,6 +166,58 @@ enum Phase {
 }
 
 struct Shutdown;
+
+/// Open the link, retrying with exponential backoff (the robot may be switched off, the
+/// Bluetooth device not bound yet) until it answers. `None` when a shutdown request arrives
+/// first. The watchdog is petted while waiting.
+pub async fn connect<R, F, Fut>(
+    mut open: F,
+    settings: &LoopSettings,
+    control: &mut mpsc::UnboundedReceiver<Control>,
+    notifier: &Notifier,
+) -> Option<R>
+where
+    F: FnMut() -> Fut,
+    Fut: std::future::Future<Output = Result<R, LinkFault>>,
+{
+    let mut delay = settings.backoff_min;
+    loop {
+        let attempt = tokio::select! {
+            biased;
+            c = control.recv() => match c {
+                Some(Control::NextRun) => continue,
+                Some(Control::Shutdown) | None => return None,
+            },
+            r = open() => r,
+        };
+        match attempt {
+            Ok(io) => return Some(io),
+            Err(e) => {
+                tracing::warn!("cannot reach the robot: {e}; next try in {delay:?}");
+                notifier.status(&format!("cannot reach the robot: {e}"));
+            }
+        }
+        let deadline = Instant::now() + delay;
+        while Instant::now() < deadline {
+            let nap = (deadline - Instant::now()).min(Duration::from_secs(1));
+            tokio::select! {
+                biased;
+                c = control.recv() => match c {
+                    Some(Control::NextRun) => {}
+                    Some(Control::Shutdown) | None => return None,
+                },
+                () = tokio::time::sleep(nap) => {}
+            }
+            notifier.watchdog();
+        }
+        delay = (delay * 2).min(settings.backoff_max);
+    }
+}
+
+/// Seconds, rounded to the microsecond (so `7.488` prints as `7.488`).
+fn secs_us(d: Duration) -> f64 {
+    d.as_micros() as f64 / 1e6
+}
 
 /// The daemon: a controller, a robot link and the bookkeeping around them.
 pub struct Daemon<P, R> {
@@ -184,8 +273,12 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
         &self.pilot
     }
 
+    /// The controller, once the daemon is done.
+    pub fn into_pilot(self) -> P {
+        self.pilot
+    }
+
     fn say(&mut self, line: &str) {
-        tracing::info!("{line}");
         // The summary stream is for people; a closed stdout must not stop the robot.
         let _ = writeln!(self.out, "{line}");
         let _ = self.out.flush();
@@ -250,7 +343,7 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
                 kind: "cycle",
                 run: tracker.run(),
                 cycle,
-                t: elapsed.as_secs_f64(),
+                t: secs_us(elapsed),
                 antigen: step.antigen,
                 alpha: step.alpha,
                 beta: step.beta,
@@ -271,6 +364,29 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
         Ok(outcome)
     }
 
+    /// [`Self::cycle`], with the watchdog petted while an exchange waits on its deadlines
+    /// (`watchdog` is one long-lived interval, so that a cycle registers no timer of its own).
+    /// Signals wait in the channel until the cycle is complete: an exchange is never cut in
+    /// half.
+    async fn cycle_with_watchdog(
+        &mut self,
+        tracker: &mut RunTracker,
+        tick: Instant,
+        run_start: Instant,
+        watchdog: &mut tokio::time::Interval,
+    ) -> Result<Option<Outcome>, LinkFault> {
+        let wd = self.notifier.clone();
+        let cycle = self.cycle(tracker, tick, run_start);
+        tokio::pin!(cycle);
+        loop {
+            tokio::select! {
+                biased;
+                r = &mut cycle => return r,
+                _ = watchdog.tick() => wd.watchdog(),
+            }
+        }
+    }
+
     /// Reconnect with exponential backoff until the link is back, petting the watchdog and
     /// honouring a shutdown request meanwhile.
     async fn recover(
@@ -279,12 +395,35 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
         control: &mut mpsc::UnboundedReceiver<Control>,
     ) -> Result<(), Shutdown> {
         self.report.link_faults += 1;
+        if fault.recovered {
+            tracing::warn!(
+                "link fault: {fault}; the link recovered, the same network state continues"
+            );
+            return Ok(());
+        }
         tracing::warn!("link fault: {fault}; reconnecting");
         self.notifier
             .status(&format!("link fault: {fault}; reconnecting"));
         let mut delay = self.settings.backoff_min;
         loop {
-            match self.io.reconnect().await {
+            let attempt = {
+                let reconnect = self.io.reconnect();
+                tokio::pin!(reconnect);
+                loop {
+                    tokio::select! {
+                        biased;
+                        c = control.recv() => match c {
+                            Some(Control::NextRun) => {
+                                tracing::info!("next-run request ignored while the link is down");
+                            }
+                            Some(Control::Shutdown) | None => return Err(Shutdown),
+                        },
+                        r = &mut reconnect => break r,
+                        () = tokio::time::sleep(Duration::from_secs(1)) => self.notifier.watchdog(),
+                    }
+                }
+            };
+            match attempt {
                 Ok(()) => {
                     tracing::info!("link re-established; the same network state continues");
                     self.notifier.status("running");
@@ -323,7 +462,10 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
     }
 
     fn finish_run(&mut self, tracker: &RunTracker, outcome: Outcome) {
-        let summary = tracker.summary(outcome);
+        let mut summary = tracker.summary(outcome);
+        if let RunStarts::Automatic(arena) = &self.starts {
+            summary.contacts = arena.contacts();
+        }
         self.say(&summary.to_string());
         if let Err(e) = self.telemetry.run(&summary) {
             self.telemetry_error(e);
@@ -341,6 +483,9 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
 
     fn start_run(&mut self) -> (RunTracker, Instant) {
         self.pilot.begin_run();
+        if let RunStarts::Automatic(arena) = &mut self.starts {
+            arena.begin_run();
+        }
         tracing::info!("run {} starts", self.next_run);
         (
             RunTracker::new(self.settings.limits, self.next_run),
@@ -356,11 +501,22 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
 
     /// Run until the requested number of runs is done or a shutdown request arrives; then
     /// stop the robot (the last command on the wire), save the state, flush telemetry.
+    ///
+    /// The daemon can be inspected afterwards ([`Daemon::pilot`]).
     pub async fn run(
-        mut self,
-        mut control: mpsc::UnboundedReceiver<Control>,
+        &mut self,
+        control: &mut mpsc::UnboundedReceiver<Control>,
     ) -> Result<Report, DaemonError> {
-        let mut interval = tokio::time::interval(self.settings.tick);
+        let tick_len = self.settings.tick;
+        let origin = self.settings.wheel_origin;
+        let next_start = move || match origin {
+            Some(o) => aligned_start(o, Instant::now(), tick_len),
+            None => Instant::now(),
+        };
+        let mut interval = tokio::time::interval_at(next_start(), tick_len);
+        // Five ticks: on the same wheel boundaries as the loop (wakes up with it).
+        let mut watchdog = tokio::time::interval_at(next_start() + tick_len * 5, tick_len * 5);
+        watchdog.set_missed_tick_behavior(MissedTickBehavior::Delay);
         interval.set_missed_tick_behavior(match self.settings.missed_tick {
             MissedTick::Skip => MissedTickBehavior::Skip,
             MissedTick::Delay => MissedTickBehavior::Delay,
@@ -368,7 +524,6 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
         let (mut tracker, mut run_start) = self.start_run();
         let mut phase = Phase::Running;
         self.notifier.ready("running");
-        let tick_len = self.settings.tick;
 
         'main: loop {
             let tick = tokio::select! {
@@ -377,7 +532,7 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
                     Some(Control::NextRun) => {
                         if let Phase::Running = phase {
                             tracing::info!("next-run request: run {} interrupted", tracker.run());
-                            if self.stop_robot(&mut control).await.is_err() {
+                            if self.stop_robot(control).await.is_err() {
                                 break 'main;
                             }
                             self.finish_run(&tracker, Outcome::Interrupted);
@@ -388,7 +543,7 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
                         }
                         (tracker, run_start) = self.start_run();
                         phase = Phase::Running;
-                        interval.reset();
+                        interval.reset_at(next_start());
                         continue 'main;
                     }
                     Some(Control::Shutdown) | None => break 'main,
@@ -409,7 +564,10 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
             self.notifier.watchdog();
 
             match phase {
-                Phase::Running => match self.cycle(&mut tracker, tick, run_start).await {
+                Phase::Running => match self
+                    .cycle_with_watchdog(&mut tracker, tick, run_start, &mut watchdog)
+                    .await
+                {
                     Ok(None) if self.settings.record_timing => {
                         self.report.timing.push(CycleTiming {
                             woke,
@@ -420,7 +578,7 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
                     Ok(None) => {}
                     Ok(Some(outcome)) => {
                         // The stop test fired or a cap was reached: the robot stands still.
-                        if self.stop_robot(&mut control).await.is_err() {
+                        if self.stop_robot(control).await.is_err() {
                             break 'main;
                         }
                         self.finish_run(&tracker, outcome);
@@ -444,10 +602,10 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
                     }
                     Err(fault) => {
                         tracker.add_link_fault();
-                        if self.recover(fault, &mut control).await.is_err() {
+                        if self.recover(fault, control).await.is_err() {
                             break 'main;
                         }
-                        interval.reset();
+                        interval.reset_at(next_start());
                     }
                 },
                 Phase::Waiting { ref mut out_since } => {
@@ -472,10 +630,10 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
                             }
                         }
                         Err(fault) => {
-                            if self.recover(fault, &mut control).await.is_err() {
+                            if self.recover(fault, control).await.is_err() {
                                 break 'main;
                             }
-                            interval.reset();
+                            interval.reset_at(next_start());
                         }
                     }
                 }
@@ -500,7 +658,7 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
         self.say(&total);
         saved?;
         self.report.totals = self.totals.clone();
-        Ok(self.report)
+        Ok(std::mem::take(&mut self.report))
     }
 }
 
@@ -642,6 +800,7 @@ mod tests {
             system: SystemKind::Sie,
             state_path,
             record_timing: false,
+            wheel_origin: None,
         }
     }
 
@@ -680,14 +839,14 @@ mod tests {
             start: Instant::now(),
             nexts: nexts.clone(),
         };
-        let (_tx, rx) = mpsc::unbounded_channel();
-        let d = daemon(
+        let (_tx, mut rx) = mpsc::unbounded_channel();
+        let mut d = daemon(
             settings(Some(3), None),
             pilot(Some(20)),
             robot,
             RunStarts::Automatic(Box::new(arena)),
         );
-        let report = d.run(rx).await.unwrap();
+        let report = d.run(&mut rx).await.unwrap();
         assert_eq!(report.summaries.len(), 3);
         for (i, s) in report.summaries.iter().enumerate() {
             assert_eq!(s.run, i as u32 + 1);
@@ -719,14 +878,14 @@ mod tests {
     async fn shutdown_mid_run_stops_the_robot_last() {
         let robot = FakeRobot::default();
         let log = robot.log.clone();
-        let (tx, rx) = mpsc::unbounded_channel();
-        let d = daemon(
+        let (tx, mut rx) = mpsc::unbounded_channel();
+        let mut d = daemon(
             settings(None, None),
             pilot(None),
             robot,
             RunStarts::Manual { out_of_view: None },
         );
-        let h = tokio::spawn(d.run(rx));
+        let h = tokio::spawn(async move { d.run(&mut rx).await });
         tokio::time::sleep(Duration::from_secs(10)).await;
         tx.send(Control::Shutdown).unwrap();
         let report = h.await.unwrap().unwrap();
@@ -748,14 +907,14 @@ mod tests {
             ..FakeRobot::default()
         };
         let log = robot.log.clone();
-        let (_tx, rx) = mpsc::unbounded_channel();
-        let d = daemon(
+        let (_tx, mut rx) = mpsc::unbounded_channel();
+        let mut d = daemon(
             settings(Some(1), None),
             pilot(Some(50)),
             robot,
             RunStarts::Manual { out_of_view: None },
         );
-        let report = d.run(rx).await.unwrap();
+        let report = d.run(&mut rx).await.unwrap();
         let s = &report.summaries[0];
         assert_eq!(s.outcome, Outcome::Found);
         assert_eq!(s.cycles, 50, "the same run continues after the reconnect");
@@ -779,14 +938,14 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("state.json");
         let robot = FakeRobot::default();
-        let (tx, rx) = mpsc::unbounded_channel();
-        let d = daemon(
+        let (tx, mut rx) = mpsc::unbounded_channel();
+        let mut d = daemon(
             settings(Some(2), Some(path.clone())),
             pilot(Some(10)),
             robot.clone(),
             RunStarts::Manual { out_of_view: None },
         );
-        let h = tokio::spawn(d.run(rx));
+        let h = tokio::spawn(async move { d.run(&mut rx).await });
         tokio::time::sleep(Duration::from_secs(5)).await;
         // Run 1 has ended; the daemon waits, the robot stopped.
         let st = state::load(&path, SystemKind::Sie).unwrap().unwrap();
@@ -806,7 +965,7 @@ mod tests {
         assert_eq!(st.totals.found, 2);
 
         // A restart resumes: run 3, the learned counter carries on.
-        let (_tx, rx) = mpsc::unbounded_channel();
+        let (_tx, mut rx) = mpsc::unbounded_channel();
         let mut d = daemon(
             settings(Some(1), Some(path.clone())),
             pilot(Some(10)),
@@ -814,7 +973,7 @@ mod tests {
             RunStarts::Manual { out_of_view: None },
         );
         d.resume(st).unwrap();
-        let report = d.run(rx).await.unwrap();
+        let report = d.run(&mut rx).await.unwrap();
         assert_eq!(report.summaries[0].run, 3);
         assert_eq!(report.totals.runs, 3);
         let st = state::load(&path, SystemKind::Sie).unwrap().unwrap();
@@ -823,8 +982,8 @@ mod tests {
 
     #[tokio::test(start_paused = true)]
     async fn out_of_view_starts_the_next_run() {
-        let (_tx, rx) = mpsc::unbounded_channel();
-        let d = daemon(
+        let (_tx, mut rx) = mpsc::unbounded_channel();
+        let mut d = daemon(
             settings(Some(2), None),
             pilot(Some(10)),
             FakeRobot::default(),
@@ -832,8 +991,60 @@ mod tests {
                 out_of_view: Some(Duration::from_secs(3)),
             },
         );
-        let report = d.run(rx).await.unwrap();
+        let report = d.run(&mut rx).await.unwrap();
         assert_eq!(report.summaries.len(), 2);
         assert!(report.summaries.iter().all(|s| s.outcome == Outcome::Found));
+    }
+
+    #[tokio::test(start_paused = true)]
+    async fn connect_retries_with_backoff_and_yields_to_shutdown() {
+        let s = settings(None, None);
+        let (tx, mut rx) = mpsc::unbounded_channel();
+        let mut tries = 0;
+        let t0 = Instant::now();
+        let io = connect(
+            || {
+                tries += 1;
+                let ok = tries > 3;
+                async move {
+                    if ok {
+                        Ok(FakeRobot::default())
+                    } else {
+                        Err(LinkFault::new("no such device"))
+                    }
+                }
+            },
+            &s,
+            &mut rx,
+            &Notifier::disabled(),
+        )
+        .await;
+        assert!(io.is_some());
+        assert_eq!(tries, 4);
+        // 250 + 500 + 1000 ms of backoff.
+        assert_eq!(t0.elapsed(), Duration::from_millis(1750));
+
+        tx.send(Control::Shutdown).unwrap();
+        let none = connect(
+            || async { Err::<FakeRobot, _>(LinkFault::new("no such device")) },
+            &s,
+            &mut rx,
+            &Notifier::disabled(),
+        )
+        .await;
+        assert!(none.is_none());
+    }
+
+    #[tokio::test(start_paused = true)]
+    async fn ticks_are_put_on_the_timer_wheel_boundaries() {
+        let o = Instant::now();
+        let ms = Duration::from_millis;
+        let us = Duration::from_micros;
+        let p = ms(192);
+        assert_eq!(aligned_start(o, o + ms(100), p), o + ms(128) - us(100));
+        assert_eq!(aligned_start(o, o + us(127_950), p), o + ms(192) - us(100));
+        assert_eq!(aligned_start(o, o, p), o + ms(64) - us(100));
+        // Not a multiple of 64 ms (e.g. --speed 10): no alignment.
+        assert_eq!(aligned_start(o, o + ms(100), ms(100)), o + ms(100));
     }
 }
