@@ -9,7 +9,6 @@
 //! it again gives the same bytes, and a report made from merged shard files is identical to
 //! one made from an unsharded run. Files are written atomically (temp file + rename).
 
-use std::io::Write;
 use std::path::Path;
 
 use anyhow::{Context, bail};
@@ -453,19 +452,10 @@ pub fn read_csv<T: CsvRow>(path: &Path) -> anyhow::Result<Vec<T>> {
     from_csv(&text, &path.display().to_string())
 }
 
-/// Write `bytes` to `path` atomically (temp file in the same directory, then rename).
+/// Write `bytes` to `path` atomically (the library's one writer, [`epuckd::atomic::write`]:
+/// temp file in the same directory, fsync, rename).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let mut tmp = tempfile::NamedTempFile::new_in(dir)
-        .with_context(|| format!("cannot create a temp file in {}", dir.display()))?;
-    tmp.write_all(bytes)
-        .with_context(|| format!("cannot write {}", path.display()))?;
-    tmp.persist(path)
-        .with_context(|| format!("cannot write {}", path.display()))?;
-    Ok(())
+    epuckd::atomic::write(path, bytes).with_context(|| format!("cannot write {}", path.display()))
 }
 
 /// Sort rows into canonical order and reject duplicates (the same trial twice, e.g. from
