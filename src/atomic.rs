@@ -1,5 +1,5 @@
 //! Atomic file writes. Every file epuckd writes (seeds, GA checkpoints, learned state, PNGs)
-//! goes through [`write`]: the bytes go to a temporary file in the target's directory, which
+//! goes through [`write()`]: the bytes go to a temporary file in the target's directory, which
 //! is flushed to disk and then renamed over the target, so a reader (or a crash) sees either
 //! the old file or the new one, never half of one.
 
@@ -15,7 +15,7 @@ pub fn write(path: &Path, bytes: &[u8]) -> io::Result<()> {
     write_with(path, |w| w.write_all(bytes))
 }
 
-/// Like [`write`], with the content produced by `fill` writing into the temporary file.
+/// Like [`write()`], with the content produced by `fill` writing into the temporary file.
 pub fn write_with(
     path: &Path,
     fill: impl FnOnce(&mut dyn Write) -> io::Result<()>,

@@ -1,6 +1,6 @@
 //! Controllers: the trait every controller implements, the AIS controller (§5) and the
-//! hand-designed controller (§3, §6.5), and the one control cycle of TEAM.md decision 3 as a
-//! plain synchronous helper ([`run_cycle`]).
+//! hand-designed controller (§3, §6.5), and the one control cycle that the daemon, the GA and the
+//! experiments all run, as a plain synchronous helper ([`run_cycle`]).
 //!
 //! One cycle:
 //!
@@ -11,8 +11,15 @@
 //!     frame.image = sense(SensorRequest::CAMERA).image
 //! }
 //! step  = controller.step(&frame)    // wheel command + telemetry record
-//! actuate(step.command)
+//! actuate(step.command)             // applied at once, not at the next cycle
 //! ```
+//!
+//! On the serial protocols `actuate` writes the set-speed command without the 0x00
+//! terminator (e-puck1 `BC l l r r`, e-puck2 `F7 <19 bytes>`): the firmware runs each binary
+//! command as soon as it is parsed and waits for the 0x00 only to send replies, so the speed
+//! applies at once and the next cycle's sense request (`B2 [B7] 00` / `F8 00`) completes the
+//! batch — 8 bytes out and 109 in per paper-style e-puck1 cycle, with no extra cycle of
+//! actuation latency.
 //!
 //! The AIS controller's step: perceive the antigen; score the change from the previous
 //! antigen (Table 4 STL column) and give it to the antibody that acted; the §5.3 counters;
@@ -87,7 +94,7 @@ pub struct Step {
     pub record: StepRecord,
 }
 
-/// Every controller (TEAM.md decision 3).
+/// Every controller (the control cycle of [`crate::controller`]).
 pub trait Controller {
     /// What to read in this cycle's first exchange.
     fn plan(&self) -> SensorRequest;

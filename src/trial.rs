@@ -1,5 +1,5 @@
 //! One short-term-learning trial in the simulator, synchronously (paper §6.4): the control
-//! cycle of TEAM.md decision 3 on the direct sim path ([`crate::controller::run_cycle`],
+//! cycle of the control cycle of [`crate::controller`] on the direct sim path ([`crate::controller::run_cycle`],
 //! then `body.advance(192 ms)`), until the stop test fires or the time cap is reached.
 //!
 //! Accounting follows the paper's Table 10, which counts a run that exceeded both caps under

@@ -1,5 +1,5 @@
 //! The shipped `config/seeds.json` (made by `epuckd evolve --limits stl`, see
-//! docs/readme/ga.md) loads and seeds the AIS.
+//! README.md, "The shipped seeds") loads and seeds the AIS.
 
 use std::path::Path;
 

@@ -137,7 +137,7 @@ async fn epuck2_wifi_over_loopback() {
     assert_eq!(b.with(|b| b.wheel_speeds()), [0, 0], "stopped on close");
 }
 
-/// TEAM.md decision 4: in paused time the through-link run moves the body exactly like the
+/// the link-time rule of `epuckd::virtual_robot`: in paused time the through-link run moves the body exactly like the
 /// direct one (sense, decide, actuate, advance 192 ms).
 #[tokio::test(start_paused = true)]
 async fn through_link_is_bit_identical_to_direct() {

@@ -1,4 +1,4 @@
-//! The 192 ms loop (TEAM.md decision 3; paper §5, §6.4), generic over the robot link and
+//! The 192 ms loop (the control cycle of [`crate::controller`]; paper §5, §6.4), generic over the robot link and
 //! the controller.
 //!
 //! Every tick: `plan` → one exchange → (camera follow-up when there is no obstacle) → `step`
@@ -314,7 +314,7 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
         }
     }
 
-    /// One control cycle (TEAM.md decision 3). `Some(outcome)` when the run ends.
+    /// One control cycle (the control cycle of [`crate::controller`]). `Some(outcome)` when the run ends.
     async fn cycle(
         &mut self,
         tracker: &mut RunTracker,

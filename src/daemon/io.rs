@@ -40,7 +40,7 @@ impl LinkFault {
 pub trait RobotIo {
     /// One round trip: read what `req` asks for.
     async fn sense(&mut self, req: SensorRequest) -> Result<SensorFrame, LinkFault>;
-    /// Send the wheel command; the robot applies it at once (TEAM.md decision 3).
+    /// Send the wheel command; the robot applies it at once (the control cycle of [`crate::controller`]).
     async fn actuate(&mut self, cmd: WheelCommand) -> Result<(), LinkFault>;
     /// Re-establish the link after an unrecovered fault. A stop command is the first thing
     /// sent.
@@ -77,7 +77,7 @@ impl PilotStep {
     }
 }
 
-/// The controller end of the loop (TEAM.md decision 3: plan → sense → wants_camera →
+/// The controller end of the loop (the control cycle of [`crate::controller`]: plan → sense → wants_camera →
 /// step).
 pub trait Pilot {
     /// What to read this cycle.

@@ -120,7 +120,7 @@ pub fn sense<B: Body + ?Sized>(
     frame
 }
 
-/// One control cycle on the direct simulator path (TEAM.md decision 3, via core's
+/// One control cycle on the direct simulator path (the control cycle of [`crate::controller`], via core's
 /// [`run_cycle`]): plan, sense, a follow-up camera read when the IR shows no obstacle, step,
 /// actuate now, then advance the body by 192 ms.
 pub fn direct_cycle<C: Controller + ?Sized>(

@@ -2,7 +2,7 @@
 //! e-puck1 advanced sercom over an in-memory loopback link to the virtual robot, which
 //! drives the simulator, all in tokio's paused (virtual) time.
 //!
-//! The cycle is the same as on the direct path (TEAM.md decision 3): `sense(plan)`, a
+//! The cycle is the same as on the direct path (the control cycle of [`crate::controller`]): `sense(plan)`, a
 //! follow-up camera exchange when the IR shows no obstacle, `step`, `actuate` (set-speed
 //! written at once, without the terminator), then sleep until the next 192 ms tick. The
 //! virtual robot advances the body by the tokio time elapsed before each command it executes

@@ -1,4 +1,4 @@
-//! The session with one robot (epuck-protocols.md §5, §7; TEAM.md decision 3).
+//! The session with one robot (epuck-protocols.md §5, §7; the control cycle of [`crate::controller`]).
 
 use std::time::Duration;
 
@@ -751,8 +751,8 @@ impl Session {
         }
     }
 
-    /// Send one wheel command, clamped to the model's limit, applied at once (TEAM.md
-    /// decision 3: serial writes it without the 0x00; the next sense completes the batch).
+    /// Send one wheel command, clamped to the model's limit, applied at once (the control
+    /// cycle of [`crate::controller`]: serial writes it without the 0x00; the next sense completes the batch).
     pub async fn actuate(&mut self, cmd: WheelCommand) -> Result<(), LinkError> {
         let cmd = cmd.clamped(self.model);
         let r = match self.protocol {

@@ -494,7 +494,7 @@ impl ReplyBlock {
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum SercomRequest {
     /// Binary commands; `terminate` appends the 0x00 that makes the robot send the replies.
-    /// Unterminated commands still run at once (TEAM.md decision 3); their replies join the
+    /// Unterminated commands still run at once (the control cycle of [`crate::controller`]); their replies join the
     /// next terminated batch.
     Binary {
         /// The commands, in order.

@@ -400,7 +400,7 @@ impl SercomFirmware {
     }
 }
 
-/// Advance `body` by the link time since the previous command (TEAM.md decision 4).
+/// Advance `body` by the link time since the previous command (the link-time rule of [`crate::virtual_robot`]).
 pub(crate) fn catch_up<B: Body>(body: &mut B, last: &mut tokio::time::Instant) {
     let now = tokio::time::Instant::now();
     let dt: Duration = now.saturating_duration_since(*last);

@@ -8,7 +8,7 @@
 //! * WiFi: waits for the first 21-byte command, then streams continuously (one state every
 //!   `wifi_period`, 10 ms like the firmware's `vTaskDelay`) and re-applies the last command,
 //!   also after the client has gone — the e-puck2 keeps driving after a TCP drop.
-//! * Time (TEAM.md decision 4): before executing each command (and each WiFi state), the body
+//! * Time (the link-time rule of [`crate::virtual_robot`]): before executing each command (and each WiFi state), the body
 //!   is advanced by the tokio time elapsed since the previous one. Under tokio's paused
 //!   clock this makes a through-link run bit-identical to the direct one.
 

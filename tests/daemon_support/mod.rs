@@ -76,8 +76,8 @@ use epuckd::frame::{CameraImage, SensorFrame, SensorRequest, WheelCommand};
 use tokio::time::Instant;
 
 /// The robot without a wire: reads and drives a [`Body`] directly, advancing it by the
-/// (tokio) time elapsed since the previous call — the virtual robot's rule (TEAM.md
-/// decision 4) without the bytes.
+/// (tokio) time elapsed since the previous call — the virtual robot's link-time rule
+/// (`epuckd::virtual_robot`) without the bytes.
 pub struct DirectIo<B> {
     pub body: B,
     last: Instant,
