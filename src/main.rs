@@ -17,6 +17,8 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// Check a robot before the AIS drives it: banner, IR, ambient, camera, latency, steps.
+    Check(cli::check::Args),
     /// Serve a simulated e-puck over a pseudo-terminal or TCP, speaking the real protocols.
     VirtualRobot(cli::virtual_robot::Args),
     /// Long-term learning: run the GA in the simulator and write a seeds file.
@@ -29,6 +31,7 @@ fn main() -> std::process::ExitCode {
     let parsed = Cli::parse();
     let result = match parsed.command {
         None => cli::run::main(parsed.run),
+        Some(Command::Check(a)) => cli::check::main(a),
         Some(Command::VirtualRobot(a)) => cli::virtual_robot::main(a),
         Some(Command::Evolve(a)) => cli::evolve::main(a),
         Some(Command::Sim(a)) => cli::sim::main(a),

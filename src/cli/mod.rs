@@ -1,5 +1,6 @@
 //! Command-line front ends. Each module defines `Args` (clap) and `main(Args)`.
 
+pub mod check;
 pub mod evolve;
 pub mod run;
 pub mod sim;

@@ -20,7 +20,7 @@ pub struct Args {
     #[arg(long, value_parser = parse_model, default_value = "epuck1")]
     pub robot: RobotModel,
     /// Where to listen: `pty:PATH` (a pseudo-terminal linked at PATH) or `tcp:ADDR`
-    /// (e.g. tcp:127.0.0.1:1000).
+    /// (e.g. tcp:127.0.0.1:10000; ports below 1024 need root).
     #[arg(long)]
     pub listen: String,
     /// Protocol override: sercom or wifi (default: sercom on a pty, wifi on TCP).
@@ -48,6 +48,9 @@ pub struct Args {
     /// Seed of the world (placement, wanderers, IR noise) and of the fault injection.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Fault: a camera that only gives greyscale, whatever the PC asks for (serial only).
+    #[arg(long)]
+    pub grey_camera: bool,
 }
 
 fn parse_model(s: &str) -> Result<RobotModel, String> {
@@ -152,7 +155,11 @@ async fn run<B: Body + Send>(
     listen: Listen,
     imp: Impairment,
 ) -> anyhow::Result<ExitCode> {
-    let mut robot = VirtualRobot::new(body, args.robot, protocol, Options::default());
+    let options = Options {
+        grey_camera_only: args.grey_camera,
+        ..Options::default()
+    };
+    let mut robot = VirtualRobot::new(body, args.robot, protocol, options);
     let name = format!("{:?} ({protocol}, world {})", args.robot, args.world).to_lowercase();
     let served = async {
         match &listen {

@@ -33,6 +33,7 @@ pub struct SercomFirmware {
     front_led: bool,
     reply: Vec<u8>,
     commands: u64,
+    grey_only: bool,
 }
 
 impl SercomFirmware {
@@ -47,7 +48,13 @@ impl SercomFirmware {
             front_led: false,
             reply: Vec::new(),
             commands: 0,
+            grey_only: false,
         }
+    }
+
+    /// Make the camera greyscale-only: `J` with any mode sets greyscale (a fault for tests).
+    pub fn set_grey_camera_only(&mut self, on: bool) {
+        self.grey_only = on;
     }
 
     /// The current camera setting.
@@ -100,7 +107,7 @@ impl SercomFirmware {
     /// `J,mode,w,h,zoom`: apply, or fall back silently to 40 × 40 RGB when the image does not
     /// fit the buffer (§1.5); e-puck2 forces any zoom other than 1, 2, 4 to 4 (§2.2).
     pub fn configure_camera(&mut self, mode: i64, width: i64, height: i64, zoom: i64) {
-        let mode = if mode == i64::from(MODE_GREY) {
+        let mode = if self.grey_only || mode == i64::from(MODE_GREY) {
             MODE_GREY
         } else {
             MODE_RGB565

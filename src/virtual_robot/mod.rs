@@ -43,12 +43,16 @@ pub use plain_body::PlainBody;
 pub struct Options {
     /// Period of one WiFi streaming state (firmware: 10 ms).
     pub wifi_period: Duration,
+    /// Serial only: a camera that gives greyscale whatever `J` asks for (a fault to test
+    /// `epuckd check` against; the AIS's blue test needs colour).
+    pub grey_camera_only: bool,
 }
 
 impl Default for Options {
     fn default() -> Self {
         Options {
             wifi_period: Duration::from_millis(10),
+            grey_camera_only: false,
         }
     }
 }
@@ -74,12 +78,14 @@ pub struct VirtualRobot<B> {
 impl<B: Body> VirtualRobot<B> {
     /// A robot just booted, at rest.
     pub fn new(body: B, model: RobotModel, protocol: Protocol, options: Options) -> Self {
+        let mut fw = SercomFirmware::new(model);
+        fw.set_grey_camera_only(options.grey_camera_only);
         VirtualRobot {
             body,
             model,
             protocol,
             options,
-            fw: SercomFirmware::new(model),
+            fw,
             parser: RobotSercomCodec::new(model),
             wifi_cmd: None,
             last: Instant::now(),
