@@ -67,7 +67,16 @@ pub enum ConfigError {
     },
 }
 
+/// The shipped `config/epuckd.toml`, embedded at build time: the built-in configuration
+/// when no config file is found (its values are [`Config::default`], tested).
+pub const SHIPPED_TOML: &str = include_str!("../config/epuckd.toml");
+
 impl Config {
+    /// The built-in configuration: [`SHIPPED_TOML`] parsed.
+    pub fn builtin() -> Result<Config, ConfigError> {
+        Self::from_toml_str(SHIPPED_TOML, "built-in config (config/epuckd.toml)")
+    }
+
     /// Read, parse and validate a TOML file.
     pub fn load(path: &Path) -> Result<Config, ConfigError> {
         let origin = path.display().to_string();

@@ -5,9 +5,12 @@ mod cli;
 
 use clap::{Parser, Subcommand};
 
+/// The version and the git revision it was built from (see build.rs).
+const VERSION: &str = concat!(env!("CARGO_PKG_VERSION"), " (", env!("EPUCKD_GIT_REV"), ")");
+
 /// epuckd — two-timescale (GA + idiotypic AIS) learning on e-puck robots.
 #[derive(Debug, Parser)]
-#[command(version, about, args_conflicts_with_subcommands = true)]
+#[command(version = VERSION, about, args_conflicts_with_subcommands = true)]
 struct Cli {
     #[command(subcommand)]
     command: Option<Command>,

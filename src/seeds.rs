@@ -50,6 +50,13 @@ use crate::antigen::AntigenScheme;
 /// The format tag of this version.
 pub const FORMAT: &str = "epuckd-seeds/1";
 
+/// The seeds path that names the shipped seeds built into the binary (`seeds = "builtin"`,
+/// the default): the `config/seeds.json` of the source tree the binary was built from.
+pub const BUILTIN: &str = "builtin";
+
+/// The shipped seeds file, embedded at build time.
+pub const SHIPPED_JSON: &str = include_str!("../config/seeds.json");
+
 /// One antibody of a set with its final LTL RL score.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(into = "SeedAntibodyRepr")]
@@ -278,13 +285,22 @@ fn brief(v: &Value) -> String {
 
 impl SeedsFile {
     /// Read and validate a seeds file.
+    /// The path [`BUILTIN`] reads the shipped seeds built into the binary.
     pub fn load(path: &Path) -> Result<SeedsFile, SeedsError> {
+        if path == Path::new(BUILTIN) {
+            return Self::shipped();
+        }
         let origin = path.display().to_string();
         let text = std::fs::read_to_string(path).map_err(|source| SeedsError::Read {
             origin: origin.clone(),
             source,
         })?;
         Self::from_json_str(&text, &origin)
+    }
+
+    /// The shipped seeds built into the binary ([`SHIPPED_JSON`]).
+    pub fn shipped() -> Result<SeedsFile, SeedsError> {
+        Self::from_json_str(SHIPPED_JSON, "built-in seeds (config/seeds.json)")
     }
 
     /// Parse and validate seeds JSON; `origin` names the source in errors.

@@ -58,8 +58,8 @@ pub enum SystemArg {
 /// Run the 192 ms idiotypic AIS loop on a robot or on the built-in simulator.
 #[derive(Debug, Clone, Default, clap::Args)]
 pub struct Args {
-    /// Config file (default: config/epuckd.toml, else /etc/epuckd/epuckd.toml, else
-    /// built-in defaults). The command line overrides it.
+    /// Config file (default: /etc/epuckd/epuckd.toml if it exists, else the built-in copy of
+    /// the shipped config/epuckd.toml). The command line overrides it.
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
     /// Robot generation (default: epuck1 on serial and sim, epuck2 on --host).
@@ -74,7 +74,7 @@ pub struct Args {
     /// `sim`: the virtual robot on the built-in simulator.
     #[arg(long, value_enum)]
     pub transport: Option<TransportArg>,
-    /// LTL antibody database (default: the shipped config/seeds.json).
+    /// LTL antibody database (default `builtin`: the shipped config/seeds.json, built in).
     #[arg(long, value_name = "FILE")]
     pub seeds: Option<PathBuf>,
     /// Controller: seeded/unseeded × idiotypic/RL-only, or the hand-designed one.
@@ -173,13 +173,9 @@ pub fn resolve(args: &Args) -> anyhow::Result<Resolved> {
     };
     let mut cfg = match &file {
         Some(p) => read_config_file(p)?,
-        None => Config::default(),
+        None => Config::builtin()?,
     };
     let d = &mut cfg.daemon;
-    if file.is_none() {
-        // No config anywhere: the shipped seeds next to a checkout's config dir.
-        d.seeds = PathBuf::from("config/seeds.json");
-    }
     if let Some(r) = args.robot {
         d.robot = Some(match r {
             RobotArg::Epuck1 => RobotModel::Epuck1,

@@ -1,8 +1,9 @@
 //! The `[daemon]` section of `epuckd.toml` and the layering of the command line over it.
 //!
 //! Precedence, lowest first: built-in defaults → the config file (`--config FILE`, else
-//! `config/epuckd.toml` in the working directory, else `/etc/epuckd/epuckd.toml`) → the
-//! command line. Relative paths inside a config file resolve against that file's directory
+//! `/etc/epuckd/epuckd.toml`, else none: the built-in copy of `config/epuckd.toml`) → the
+//! command line. Nothing is looked up in the working directory, so the binary behaves the
+//! same wherever it is started. Relative paths inside a config file resolve against that file's directory
 //! (so `seeds = "seeds.json"` next to the file finds it); relative paths on the command line
 //! resolve against the working directory.
 
@@ -73,7 +74,7 @@ pub enum MissedTick {
 }
 
 fn default_seeds() -> PathBuf {
-    PathBuf::from("seeds.json")
+    PathBuf::from(crate::seeds::BUILTIN)
 }
 fn default_world() -> String {
     "pen".to_owned()
@@ -253,7 +254,9 @@ impl DaemonConfig {
                 *p = base.join(&*p);
             }
         };
-        fix(&mut self.seeds);
+        if self.seeds != Path::new(crate::seeds::BUILTIN) {
+            fix(&mut self.seeds);
+        }
         if let Some(p) = self.port.as_mut() {
             fix(p);
         }
@@ -383,15 +386,13 @@ impl DaemonConfig {
     }
 }
 
-/// Where to look for the config file when `--config` is not given: `config/epuckd.toml`
-/// (a checkout), then `/etc/epuckd/epuckd.toml` (installed). `None`: built-in defaults.
+/// The system-wide config file, read when `--config` is not given.
+pub const SYSTEM_CONFIG: &str = "/etc/epuckd/epuckd.toml";
+
+/// Where to look for the config file when `--config` is not given: [`SYSTEM_CONFIG`].
+/// `None`: the built-in configuration (the shipped `config/epuckd.toml`, embedded).
 pub fn default_config_path() -> Option<PathBuf> {
-    [
-        PathBuf::from("config/epuckd.toml"),
-        PathBuf::from("/etc/epuckd/epuckd.toml"),
-    ]
-    .into_iter()
-    .find(|p| p.is_file())
+    Some(PathBuf::from(SYSTEM_CONFIG)).filter(|p| p.is_file())
 }
 
 /// Turn a TOML deserialisation error into one line: `FILE:LINE:COL: section.key: message`.
@@ -523,7 +524,11 @@ mod tests {
 
     #[test]
     fn paths_resolve_against_the_config_dir() {
+        let mut c = DaemonConfig::default();
+        c.resolve_paths(Path::new("/etc/epuckd"));
+        assert_eq!(c.seeds, PathBuf::from(crate::seeds::BUILTIN));
         let mut c = DaemonConfig {
+            seeds: "seeds.json".into(),
             telemetry: Some("-".into()),
             state: Some("/var/lib/epuckd/state.json".into()),
             ..DaemonConfig::default()
