@@ -330,14 +330,6 @@ async fn open(
     }
 }
 
-fn describe(e: &Endpoint) -> String {
-    match e {
-        Endpoint::Serial(p) => p.display().to_string(),
-        Endpoint::Tcp(a) => format!("tcp:{a}"),
-        Endpoint::Sim => "the built-in simulator".into(),
-    }
-}
-
 fn no_answer_hint(t: &Target) -> &'static str {
     match (&t.endpoint, t.model) {
         (Endpoint::Tcp(_), _) => {
@@ -379,7 +371,7 @@ async fn run(a: &Args, t: &Target) -> anyhow::Result<Findings> {
     };
     say(&format!(
         "epuckd check: {} as {} ({protocol})",
-        describe(&t.endpoint),
+        t.endpoint,
         model_name(t.model)
     ));
 
@@ -391,7 +383,7 @@ async fn run(a: &Args, t: &Target) -> anyhow::Result<Findings> {
             say("link");
             f.fail(format!(
                 "the robot did not answer on {}: {e}; {}",
-                describe(&t.endpoint),
+                t.endpoint,
                 no_answer_hint(t)
             ));
             return Ok(f);
@@ -436,17 +428,7 @@ async fn run(a: &Args, t: &Target) -> anyhow::Result<Findings> {
 
     // 3. Camera setting.
     let g = s.camera_geometry();
-    say(&format!(
-        "camera: {}x{} {} zoom {}",
-        g.width,
-        g.height,
-        if g.mode == MODE_GREY {
-            "greyscale"
-        } else {
-            "RGB565"
-        },
-        g.zoom
-    ));
+    say(&format!("camera: {g}"));
     if g.mode == MODE_GREY {
         f.fail(
             "camera: the robot gives greyscale only (it answered I with mode 0 to J,1,...); the AIS's blue test needs colour",

@@ -2,6 +2,7 @@
 
 pub mod check;
 pub mod evolve;
+pub mod logging;
 pub mod run;
 pub mod sim;
 pub mod virtual_robot;

@@ -241,7 +241,7 @@ pub fn resolve(args: &Args) -> anyhow::Result<Resolved> {
 /// Entry point of the default command.
 pub fn main(args: Args) -> anyhow::Result<ExitCode> {
     let resolved = resolve(&args)?;
-    init_logging();
+    super::logging::init();
     let pace = resolved.config.daemon.pace().map_err(|e| anyhow!(e))?;
     let mut rt = tokio::runtime::Builder::new_current_thread();
     rt.enable_all();
@@ -253,22 +253,6 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
     // wheel boundaries from here (one wake-up per cycle instead of two).
     let origin = (pace != Pace::Fast).then(tokio::time::Instant::now);
     rt.block_on(epuckd_run(resolved, origin))
-}
-
-fn init_logging() {
-    use tracing_subscriber::EnvFilter;
-    let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("info"));
-    let builder = tracing_subscriber::fmt()
-        .with_env_filter(filter)
-        .with_writer(std::io::stderr)
-        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
-        .with_target(false);
-    // Under systemd the journal adds its own timestamps.
-    let _ = if std::env::var_os("JOURNAL_STREAM").is_some() {
-        builder.without_time().try_init()
-    } else {
-        builder.try_init()
-    };
 }
 
 async fn epuckd_run(

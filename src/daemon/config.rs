@@ -237,6 +237,17 @@ pub enum Endpoint {
     Sim,
 }
 
+/// `/dev/rfcomm0`, `tcp:192.168.1.42:1000`, `the simulator`.
+impl std::fmt::Display for Endpoint {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Endpoint::Serial(p) => write!(f, "{}", p.display()),
+            Endpoint::Tcp(a) => write!(f, "tcp:{a}"),
+            Endpoint::Sim => f.write_str("the simulator"),
+        }
+    }
+}
+
 /// How simulated time relates to real time (sim only).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Pace {

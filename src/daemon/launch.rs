@@ -211,7 +211,7 @@ pub async fn run(
     let notifier = opts.notifier;
     // Ready once the input is known good: waiting for a robot that is switched off is part
     // of the service's normal life (the watchdog is petted meanwhile).
-    notifier.ready(&format!("connecting to {endpoint:?}"));
+    notifier.ready(&format!("connecting to {endpoint}"));
 
     let (io, starts) = match &endpoint {
         Endpoint::Sim => {
@@ -268,9 +268,12 @@ pub async fn run(
         }
     };
     if let Some(s) = io.session() {
+        let model = match s.model() {
+            RobotModel::Epuck1 => "e-puck1",
+            RobotModel::Epuck2 => "e-puck2",
+        };
         tracing::info!(
-            "robot {:?} answers ({}): {}",
-            s.model(),
+            "robot answered on {endpoint} ({model}, {}): {}",
             s.protocol(),
             s.firmware().unwrap_or("no firmware string")
         );

@@ -429,7 +429,7 @@ impl Session {
             Some(hw) => format!("{v} / {hw}"),
             None => v,
         };
-        tracing::info!(target = %self.connector.describe(), firmware = %fw, "robot answered");
+        tracing::debug!(target = %self.connector.describe(), firmware = %fw, "robot answered");
         self.firmware = Some(fw);
         // Camera: J, then I to see what the firmware really took (it falls back silently).
         let g = self.camera.geometry;
@@ -460,7 +460,7 @@ impl Session {
             _ => g,
         };
         if actual != g {
-            tracing::warn!(asked = ?g, got = ?actual, "the robot did not take the camera setting");
+            tracing::warn!(asked = %g, got = %actual, "the robot did not take the camera setting");
         }
         self.sercom.set_camera(actual);
         self.camera.image_fov = actual.fov_rad();
@@ -665,7 +665,7 @@ impl Session {
         self.wifi_fresh = true;
         self.stop_wifi().await?;
         let fw = "e-puck2 WiFi (TCP)".to_string();
-        tracing::info!(target = %self.connector.describe(), firmware = %fw, "robot answered");
+        tracing::debug!(target = %self.connector.describe(), firmware = %fw, "robot answered");
         self.firmware = Some(fw);
         Ok(())
     }
@@ -782,7 +782,7 @@ impl Session {
         if !e.is_transient() {
             return e;
         }
-        tracing::warn!(target = %self.connector.describe(), error = %e, "link fault, recovering");
+        tracing::debug!(target = %self.connector.describe(), error = %e, "link fault, recovering");
         let try_resync =
             self.protocol == Protocol::Sercom && !e.is_link_lost() && self.stream.is_some();
         if try_resync {

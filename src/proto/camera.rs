@@ -53,6 +53,22 @@ impl CameraGeometry {
     }
 }
 
+/// `15x3 RGB565 zoom 15`.
+impl std::fmt::Display for CameraGeometry {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let mode = match self.mode {
+            MODE_GREY => "greyscale",
+            MODE_RGB565 => "RGB565",
+            _ => "mode?",
+        };
+        write!(
+            f,
+            "{}x{} {mode} zoom {}",
+            self.width, self.height, self.zoom
+        )
+    }
+}
+
 impl Default for CameraGeometry {
     fn default() -> Self {
         Self::DEFAULT

@@ -1,0 +1,139 @@
+//! Logging set-up shared by the commands: tracing to stderr, one line per event.
+//!
+//! Under systemd (`JOURNAL_STREAM` set: stderr is connected to the journal) each line starts
+//! with its syslog priority, `<3>` error, `<4>` warning, `<6>` info, `<7>` debug and trace,
+//! which journald parses by default (`SyslogLevelPrefix=yes`), so `journalctl -p warning`
+//! finds the link faults; the journal adds its own timestamps and unit name. This keeps one
+//! ordered stream (stdout run summaries and stderr logs both go to the journal) and needs no
+//! journal socket: a direct journald client would lose the lines whenever that socket is not
+//! there. Elsewhere the usual tracing format (time, level, message) is used.
+//!
+//! Either way an event is exactly one line: newlines inside a message or a field are
+//! replaced by spaces.
+
+use std::fmt::Write as _;
+
+use tracing::{Event, Level, Subscriber};
+use tracing_subscriber::fmt::format::{self, FormatEvent, FormatFields};
+use tracing_subscriber::fmt::{FmtContext, FormattedFields};
+use tracing_subscriber::registry::LookupSpan;
+
+/// The syslog priority of a tracing level (sd-daemon(3)).
+pub fn priority(level: &Level) -> u8 {
+    match *level {
+        Level::ERROR => 3,
+        Level::WARN => 4,
+        Level::INFO => 6,
+        _ => 7,
+    }
+}
+
+/// `<N>message field=value ...`, one line.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct JournalFormat;
+
+impl<S, N> FormatEvent<S, N> for JournalFormat
+where
+    S: Subscriber + for<'a> LookupSpan<'a>,
+    N: for<'a> FormatFields<'a> + 'static,
+{
+    fn format_event(
+        &self,
+        ctx: &FmtContext<'_, S, N>,
+        mut writer: format::Writer<'_>,
+        event: &Event<'_>,
+    ) -> std::fmt::Result {
+        let mut line = String::new();
+        if let Some(scope) = ctx.event_scope() {
+            for span in scope.from_root() {
+                line.push_str(span.name());
+                if let Some(f) = span.extensions().get::<FormattedFields<N>>()
+                    && !f.is_empty()
+                {
+                    let _ = write!(line, "{{{f}}}");
+                }
+                line.push_str(": ");
+            }
+        }
+        ctx.format_fields(format::Writer::new(&mut line), event)?;
+        let one_line: String = line
+            .chars()
+            .map(|c| if c == '\n' || c == '\r' { ' ' } else { c })
+            .collect();
+        writeln!(
+            writer,
+            "<{}>{}",
+            priority(event.metadata().level()),
+            one_line.trim_end()
+        )
+    }
+}
+
+/// Install the subscriber: `RUST_LOG` filter (default `info`), stderr, journal priorities
+/// when `JOURNAL_STREAM` is set.
+pub fn init() {
+    use tracing_subscriber::EnvFilter;
+    let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("info"));
+    let builder = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .with_target(false);
+    let _ = if std::env::var_os("JOURNAL_STREAM").is_some() {
+        builder
+            .with_ansi(false)
+            .event_format(JournalFormat)
+            .try_init()
+    } else {
+        builder
+            .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
+            .try_init()
+    };
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::{Arc, Mutex};
+
+    #[derive(Clone, Default)]
+    struct Buf(Arc<Mutex<Vec<u8>>>);
+    impl std::io::Write for Buf {
+        fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
+            self.0.lock().unwrap().extend_from_slice(b);
+            Ok(b.len())
+        }
+        fn flush(&mut self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn one_prefixed_line_per_event() {
+        let buf = Buf::default();
+        let w = buf.clone();
+        let sub = tracing_subscriber::fmt()
+            .with_writer(move || w.clone())
+            .with_ansi(false)
+            .with_max_level(Level::DEBUG)
+            .event_format(JournalFormat)
+            .finish();
+        tracing::subscriber::with_default(sub, || {
+            tracing::error!("saving: disk full");
+            tracing::warn!(target_dev = "/dev/rfcomm0", "link fault:\nEOF");
+            tracing::info!("run 1 starts");
+            tracing::debug!("drained");
+        });
+        let text = String::from_utf8(buf.0.lock().unwrap().clone()).unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(
+            lines,
+            [
+                "<3>saving: disk full",
+                "<4>link fault: EOF target_dev=\"/dev/rfcomm0\"",
+                "<6>run 1 starts",
+                "<7>drained",
+            ],
+            "{text}"
+        );
+    }
+}

@@ -1,0 +1,111 @@
+//! Under systemd (`JOURNAL_STREAM` set) every log line carries its syslog priority for
+//! journald: a link fault is logged at warning priority (`<4>`), so `journalctl -p warning`
+//! finds it; every event is one line with a priority prefix.
+
+use std::io::{BufRead, BufReader};
+use std::process::{Child, Command, Stdio};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+const BIN: &str = env!("CARGO_BIN_EXE_epuckd");
+
+/// Kills a child when the test ends, however it ends.
+struct Reaper(Child);
+
+impl Drop for Reaper {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+fn wait_for(what: &str, limit: Duration, mut ok: impl FnMut() -> bool) {
+    let t0 = Instant::now();
+    while !ok() {
+        assert!(t0.elapsed() < limit, "gave up waiting for {what}");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+#[test]
+fn a_link_fault_reaches_the_journal_at_warning_priority() {
+    let dir = tempfile::tempdir().unwrap();
+    let pty = dir.path().join("epuck");
+    // The robot's link drops every 1.5 s (the pty is replaced).
+    let _robot = Reaper(
+        Command::new(BIN)
+            .args(["virtual-robot", "--listen"])
+            .arg(format!("pty:{}", pty.display()))
+            .args(["--world", "pen", "--disconnect-every", "1.5"])
+            .env("RUST_LOG", "warn")
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("start the virtual robot"),
+    );
+    wait_for("the pty symlink", Duration::from_secs(30), || pty.exists());
+
+    let mut daemon = Reaper(
+        Command::new(BIN)
+            .arg("--port")
+            .arg(&pty)
+            .current_dir(dir.path())
+            .env("JOURNAL_STREAM", "8:12345")
+            .env("RUST_LOG", "info")
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("start the daemon"),
+    );
+    let lines = Arc::new(Mutex::new(Vec::<String>::new()));
+    let sink = lines.clone();
+    let stderr = daemon.0.stderr.take().unwrap();
+    let reader = std::thread::spawn(move || {
+        for l in BufReader::new(stderr).lines().map_while(Result::ok) {
+            sink.lock().unwrap().push(l);
+        }
+    });
+    wait_for(
+        "a link fault at warning priority",
+        Duration::from_secs(60),
+        || {
+            lines
+                .lock()
+                .unwrap()
+                .iter()
+                .any(|l| l.starts_with("<4>link fault"))
+        },
+    );
+    let status = Command::new("kill")
+        .arg("-TERM")
+        .arg(daemon.0.id().to_string())
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let _ = daemon.0.wait();
+    reader.join().unwrap();
+    let lines = lines.lock().unwrap();
+    let text = lines.join("\n");
+    for l in lines.iter() {
+        assert!(
+            ["<3>", "<4>", "<6>", "<7>"]
+                .iter()
+                .any(|p| l.starts_with(p)),
+            "a line without a journal priority: {l:?}\n{text}"
+        );
+        assert!(
+            !l.contains("Epuck1"),
+            "Debug formatting reached the log: {l}"
+        );
+    }
+    // One line per event: the robot's answer is logged once per connection, by the daemon.
+    assert_eq!(
+        lines
+            .iter()
+            .filter(|l| l.contains("robot answered"))
+            .count(),
+        1,
+        "{text}"
+    );
+    assert!(text.contains("<6>SIGTERM: stopping"), "{text}");
+}
