@@ -78,7 +78,7 @@ impl System {
 }
 
 /// `[ais]` configuration: every constant of §5 (defaults: the paper's values and the
-/// algorithm-notes §6 proposals).
+/// docs/algorithm.md §6 proposals).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct AisConfig {
@@ -107,11 +107,11 @@ pub struct AisConfig {
     pub k2: f64,
     /// k3 of eq 7, death rate (0).
     pub k3: f64,
-    /// Floor clone counts at `clone_floor` (algorithm-notes §6.2: floor at 0).
+    /// Floor clone counts at `clone_floor` (docs/algorithm.md §6.2: floor at 0).
     pub clone_floor_enabled: bool,
     /// The clone floor (0).
     pub clone_floor: f64,
-    /// Include the antibody's own set `i = n` in eqs 9, 10 (algorithm-notes §10 #10: yes).
+    /// Include the antibody's own set `i = n` in eqs 9, 10 (docs/algorithm.md §10 #10: yes).
     pub self_interaction: bool,
     /// Lowest P (§5.3: 0).
     pub p_min: f64,
@@ -449,7 +449,7 @@ impl IdiotypicNetwork {
 
     /// A seeded network (§5.1): the sets of `seeds`, `P_ij = clamp(E_ij μ_i / φ)` (eqs 3, 4)
     /// with `μ` from `f_i = T_i + ρ C_i`; a null antibody becomes a random one (within
-    /// `limits_kind`) with P ~ U[random_p_min, random_p_max] (algorithm-notes §5.4 item 6).
+    /// `limits_kind`) with P ~ U[random_p_min, random_p_max] (docs/algorithm.md §5.4 item 6).
     pub fn seeded<R: Rng + ?Sized>(
         cfg: AisConfig,
         system: System,
@@ -912,7 +912,7 @@ fn column_means(p: &DMatrix<f64>) -> DVector<f64> {
     DVector::from_iterator(p.ncols(), p.column_iter().map(|c| c.mean()))
 }
 
-/// Index of the largest value, the lowest index on ties (algorithm-notes §6.2 item 8).
+/// Index of the largest value, the lowest index on ties (docs/algorithm.md §6.2 item 8).
 fn argmax(it: impl Iterator<Item = f64>) -> usize {
     let mut best = 0;
     let mut best_v = f64::NEG_INFINITY;
@@ -931,7 +931,7 @@ mod tests {
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
 
-    /// The worked example of algorithm-notes §6.3.
+    /// The worked example of docs/algorithm.md §6.3.
     pub(crate) fn example(p30: f64) -> IdiotypicNetwork {
         #[rustfmt::skip]
         let mut rows = [

@@ -5,7 +5,7 @@
 //! used to seed the STL (§6.4: static turn S ≤ 100, every other S ≤ 400, reverse turn
 //! S ≥ 300).
 //!
-//! The wheel speeds each type produces every 192 ms are algorithm-notes §3.2 \[PROPOSED\], with
+//! The wheel speeds each type produces every 192 ms are docs/algorithm.md §3.2 \[PROPOSED\], with
 //! `cut(x) = x · (1 − A/100)` (a cut above 100 % runs the wheel backwards):
 //!
 //! | U | per step |
@@ -361,7 +361,7 @@ pub struct Antibody {
     pub ra: Option<u16>,
 }
 
-/// Behaviour options the paper leaves open (algorithm-notes §3.2, §10 #5).
+/// Behaviour options the paper leaves open (docs/algorithm.md §3.2, §10 #5).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum StaticTurnMode {
@@ -379,7 +379,7 @@ pub struct AntibodyConfig {
     /// Limits for randomly created antibodies in the STL (unseeded sets, replacements,
     /// null seeds): `table2` (Table 2) or `stl` (§6.4 reduced limits).
     pub limits: LimitsKind,
-    /// Static-turn semantics (algorithm-notes §3.2): `spin` or `pivot`.
+    /// Static-turn semantics (docs/algorithm.md §3.2): `spin` or `pivot`.
     pub static_turn: StaticTurnMode,
     /// e-puck steps/s per paper speed unit (1.0: speed units are sent as steps/s; the
     /// simulator may model the paper's 0.00683 rad/s unit).
@@ -507,7 +507,7 @@ impl Antibody {
         Ok(())
     }
 
-    /// The wheel speeds this behaviour produces for one 192 ms step (algorithm-notes §3.2;
+    /// The wheel speeds this behaviour produces for one 192 ms step (docs/algorithm.md §3.2;
     /// see the module table). `percept` gives the blob zone for track-markers; `rng` draws
     /// the turn events of the wander types (types 0 and 1 consume one resp. two draws, plus
     /// one when both turns of type 1 fire; the other types draw nothing).

@@ -10,7 +10,7 @@
 //!   when IR5 and IR2 both read in `140..2400`; collisions (`Vmax ≥ 2400`) still win and are
 //!   recoded 6, 7, 8.
 //! * **Target** antigens (0 unseen, 1 seen) need the camera, which is consulted only when no
-//!   obstacle is present (§4.2). The blue test, blob rule and zones are algorithm-notes §4.2
+//!   obstacle is present (§4.2). The blue test, blob rule and zones are docs/algorithm.md §4.2
 //!   \[PROPOSED\]: a pixel is blue when `B ≥ 100 && B ≥ R + 40 && B ≥ G + 40`; blobs are
 //!   4-connected components; the target is seen when the largest blob has at least
 //!   `min_blob_px` pixels; its centroid column gives the zone (left / centre / right thirds of
@@ -100,7 +100,7 @@ impl Side {
     }
 }
 
-/// Horizontal position of the target blob in the image (algorithm-notes §4.2).
+/// Horizontal position of the target blob in the image (docs/algorithm.md §4.2).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Zone {
@@ -188,7 +188,7 @@ impl AntigenKind {
     }
 }
 
-/// The target as the camera saw it (largest blue blob), algorithm-notes §4.2.
+/// The target as the camera saw it (largest blue blob), docs/algorithm.md §4.2.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct TargetView {
     /// Largest blob has at least `min_blob_px` pixels.
@@ -240,8 +240,8 @@ impl Percept {
     }
 }
 
-/// Perception thresholds (§4.1, §6.6; algorithm-notes §4.2). Defaults are the paper's values
-/// and the algorithm-notes proposals.
+/// Perception thresholds (§4.1, §6.6; docs/algorithm.md §4.2). Defaults are the paper's values
+/// and the choices of docs/algorithm.md.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PerceptionConfig {
@@ -262,9 +262,9 @@ pub struct PerceptionConfig {
     /// Nine-antigen scheme: also require Vmax ≥ `obstacle_threshold` for antigen 5
     /// (default false: the 140 threshold alone fires it, as §6.6 reads).
     pub near_left_right_needs_obstacle: bool,
-    /// Blue test: minimum blue channel (algorithm-notes §4.2: 100).
+    /// Blue test: minimum blue channel (docs/algorithm.md §4.2: 100).
     pub blue_min: u8,
-    /// Blue test: B must exceed R and G by at least this (algorithm-notes §4.2: 40).
+    /// Blue test: B must exceed R and G by at least this (docs/algorithm.md §4.2: 40).
     pub blue_dominance: u8,
     /// Target seen when the largest blob has at least this many pixels (1 in simulation).
     pub min_blob_px: u32,
@@ -273,7 +273,7 @@ pub struct PerceptionConfig {
     /// Stop test: this many consecutive frames (§6.4: 3).
     pub stop_frames: u32,
     /// Stop test: reset the count on readings where the camera was not read
-    /// (algorithm-notes §4.2: reset, the conservative choice).
+    /// (docs/algorithm.md §4.2: reset, the conservative choice).
     pub stop_reset_without_camera: bool,
 }
 

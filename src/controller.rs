@@ -381,7 +381,7 @@ impl Controller for AisController {
     }
 }
 
-/// The hand-designed controller (§3, §6.5; algorithm-notes §7), with its own RNG.
+/// The hand-designed controller (§3, §6.5; docs/algorithm.md §7), with its own RNG.
 #[derive(Debug, Clone)]
 pub struct HandDesignedController {
     perception: Perception,

@@ -22,7 +22,7 @@ pub enum RobotModel {
 }
 
 impl RobotModel {
-    /// Firmware wheel-speed limit in steps/s (epuck-protocols.md §1.6, §2.2).
+    /// Firmware wheel-speed limit in steps/s (docs/protocols.md §1.6, §2.2).
     pub const fn speed_limit(self) -> i16 {
         match self {
             RobotModel::Epuck1 => 1000,
@@ -49,7 +49,7 @@ pub struct CameraImage {
 }
 
 impl CameraImage {
-    /// Decode one big-endian RGB565 pixel (epuck-protocols.md §1.5): byte 0 = `RRRRRGGG`,
+    /// Decode one big-endian RGB565 pixel (docs/protocols.md §1.5): byte 0 = `RRRRRGGG`,
     /// byte 1 = `GGGBBBBB`.
     pub const fn rgb565_to_rgb888(b0: u8, b1: u8) -> [u8; 3] {
         [
@@ -115,7 +115,7 @@ impl SensorRequest {
     };
 }
 
-/// Extra e-puck2 readings (asercom2 `0xF8` / WiFi `0x02` payload, epuck-protocols.md §3.4).
+/// Extra e-puck2 readings (asercom2 `0xF8` / WiFi `0x02` payload, docs/protocols.md §3.4).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Epuck2Extras {
     /// Raw accelerometer x, y, z.

@@ -2,7 +2,7 @@
 //! random wander to search for the target, a backward turn to escape collisions, and
 //! steering away from any detected obstacle, at slow speeds.
 //!
-//! Its rules are algorithm-notes §7 \[PROPOSED\], expressed with the antibody behaviours of
+//! Its rules are docs/algorithm.md §7 \[PROPOSED\], expressed with the antibody behaviours of
 //! Table 2 so both controllers share one wheel-speed model (same antigen front end, same
 //! 192 ms cycle):
 //!
@@ -24,7 +24,7 @@ use serde::{Deserialize, Serialize};
 use crate::antibody::{Antibody, AntibodyType, Direction, StaticTurnMode};
 use crate::antigen::{AntigenKind, Percept, Side};
 
-/// `[hdc]` configuration (algorithm-notes §7 defaults).
+/// `[hdc]` configuration (docs/algorithm.md §7 defaults).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct HdcConfig {

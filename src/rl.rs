@@ -2,7 +2,7 @@
 //! Table 12), in the LTL (GA) and STL (AIS) scales.
 //!
 //! The fixed rows of Table 4 are knobs in [`TransitionScores`] (one table per phase). The
-//! rules the paper leaves open are algorithm-notes \[PROPOSED\] defaults:
+//! rules the paper leaves open are defaults chosen in docs/algorithm.md:
 //!
 //! * **1 → 1** (target kept, §2.3): [`TargetKeptRule::ZoneTrend`] gives 5 when the blob is in
 //!   the centre zone, 0 when it drifted out of the centre, 3 when it moves towards the centre,
@@ -58,7 +58,7 @@ pub struct TransitionScores {
     /// Multiplier of the 1 → 1 points (0 … 5): LTL 1, STL 0.01.
     pub target_kept_scale: f64,
     /// Multiplier of the obstacle → obstacle rule (which is in STL units): LTL 100 (reading
-    /// A, algorithm-notes §2.2) or 10 (reading B); STL 1.
+    /// A, docs/algorithm.md §2.2) or 10 (reading B); STL 1.
     pub obstacle_scale: f64,
 }
 
@@ -94,7 +94,7 @@ impl TransitionScores {
     }
 }
 
-/// The 1 → 1 rule (algorithm-notes §2.3, §10 #2).
+/// The 1 → 1 rule (docs/algorithm.md §2.3, §10 #2).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum TargetKeptRule {
@@ -105,7 +105,7 @@ pub enum TargetKeptRule {
     Position,
 }
 
-/// Points of the zone + trend 1 → 1 rule (algorithm-notes §2.3).
+/// Points of the zone + trend 1 → 1 rule (docs/algorithm.md §2.3).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TargetKeptPoints {
@@ -136,7 +136,7 @@ impl Default for TargetKeptPoints {
     }
 }
 
-/// The obstacle → obstacle rule (algorithm-notes §2.4), in STL units.
+/// The obstacle → obstacle rule (docs/algorithm.md §2.4), in STL units.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ObstacleRule {
@@ -246,7 +246,7 @@ impl RlConfig {
     }
 }
 
-/// Orientation class of an IR sensor by angle from straight ahead (algorithm-notes §2.4):
+/// Orientation class of an IR sensor by angle from straight ahead (docs/algorithm.md §2.4):
 /// {0,7} → 0, {1,6} → 1, {2,5} → 2, {3,4} → 3.
 pub const fn orientation_class(imax: u8) -> i32 {
     match imax {

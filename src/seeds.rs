@@ -1,5 +1,5 @@
 //! The seeds file: the LTL antibody database that seeds the AIS (paper §5.1;
-//! algorithm-notes §5.5).
+//! docs/algorithm.md §5.5).
 //!
 //! # Schema (`epuckd-seeds/1`)
 //!

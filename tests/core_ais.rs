@@ -1,4 +1,4 @@
-//! The idiotypic network against hand-computed numbers (algorithm-notes §6.3), eq 6,
+//! The idiotypic network against hand-computed numbers (docs/algorithm.md §6.3), eq 6,
 //! invariants (proptest), seeded vs unseeded initialisation, the §5.3 adjustments and the
 //! snapshot.
 

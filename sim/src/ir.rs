@@ -2,7 +2,7 @@
 //!
 //! A reading is the table value at the ray's hit distance, linearly interpolated between
 //! rows, plus Gaussian noise with σ = (the row's relative noise, also interpolated) × value,
-//! rounded and clamped to 0..4095 (algorithm-notes.md Appendix A). Beyond the last row the
+//! rounded and clamped to 0..4095 (docs/algorithm.md Appendix A). Beyond the last row the
 //! last row holds (Webots behaviour).
 
 use serde::{Deserialize, Serialize};
@@ -12,11 +12,11 @@ use serde::{Deserialize, Serialize};
 #[serde(rename_all = "lowercase")]
 pub enum IrTable {
     /// The older Webots calibration (default): 2211 at 1 cm, 306 at 3 cm, so the paper's
-    /// thresholds 2400 and 250 fall near 0.93 cm and 3.4 cm (algorithm-notes.md Appendix A).
+    /// thresholds 2400 and 250 fall near 0.93 cm and 3.4 cm (docs/algorithm.md Appendix A).
     #[default]
     Old,
     /// The current Webots (R2022a) `E-puckDistanceSensor.proto` table
-    /// (epuck-protocols.md §4.4): 1466 at 1 cm, 235 at 3 cm.
+    /// (docs/protocols.md §4.4): 1466 at 1 cm, 235 at 3 cm.
     New,
 }
 
@@ -140,7 +140,7 @@ pub struct IrPose {
     pub yaw_deg: f64,
 }
 
-/// Sensor poses ps0..ps7 from Webots `E-puck.proto` (epuck-protocols.md §4.3), clockwise
+/// Sensor poses ps0..ps7 from Webots `E-puck.proto` (docs/protocols.md §4.3), clockwise
 /// from the front right.
 pub const IR_POSES: [IrPose; 8] = [
     IrPose {

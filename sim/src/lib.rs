@@ -51,7 +51,7 @@
 //!
 //! # Physics: why kinematic with exact push-out and closed-form rays
 //!
-//! rust-stack.md §3 measured four designs on this machine: rapier2d's full rigid-body step
+//! docs/algorithm.md Appendix B measured four designs on this machine: rapier2d's full rigid-body step
 //! reaches about 8,500–12,400× real time (its pipeline has a fixed ~5 µs cost per step, and
 //! it needs 4–12 substeps per 192 ms); rapier as a query engine with its character controller
 //! 20,000–64,000×; a kinematic integrator with parry2d ray casts 114,000–141,000× with IR only

@@ -12,7 +12,7 @@ use crate::geom::{Geom, V2, segments_cross};
 use crate::ir::{IR_POSES, IrTable, gaussian, reading};
 use crate::world::{Rect, ShapeKind, World, box_geom};
 
-/// The e-puck's body radius (m), Webots' bounding cylinder (epuck-protocols.md §4.1).
+/// The e-puck's body radius (m), Webots' bounding cylinder (docs/protocols.md §4.1).
 pub const BODY_RADIUS: f64 = 0.037;
 /// Wheel radius (m).
 pub const WHEEL_RADIUS: f64 = 0.0205;
@@ -97,7 +97,7 @@ pub struct SimConfig {
     /// The unit of wheel speeds.
     #[serde(default)]
     pub speed_unit: SpeedUnit,
-    /// IR lookup table (default: the older calibration, algorithm-notes.md Appendix A).
+    /// IR lookup table (default: the older calibration, docs/algorithm.md Appendix A).
     #[serde(default)]
     pub ir_table: IrTable,
     /// Add the table's Gaussian noise.

@@ -82,7 +82,7 @@
 //! ```
 //!
 //! The paper gives none of the sizes (they are only in its Figs 2–6); the built-in worlds
-//! take the \[PROPOSED\] parametric layouts of algorithm-notes.md §8.2 (1 m rooms, 0.15 m doors,
+//! take the \[PROPOSED\] parametric layouts of docs/algorithm.md §8.2 (1 m rooms, 0.15 m doors,
 //! 0.05 m markers, a 1.5 m STL arena with four pillars and a 0.06 m block, the 1.26 m pen).
 
 use std::path::Path;

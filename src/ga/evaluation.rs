@@ -27,7 +27,7 @@ use super::ltl::{Behaviour, LtlConfig, LtlController, LtlStats, Robot};
 use super::operators::breed_antibody;
 use super::through_link::evaluate_through_link;
 
-/// Which collision count is `^L C` (algorithm-notes §5.6, decision 9).
+/// Which collision count is `^L C` (docs/algorithm.md §5.6, decision 9).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum CollisionCount {

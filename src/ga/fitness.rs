@@ -4,7 +4,7 @@ use serde::{Deserialize, Serialize};
 
 use super::{GaError, GaKnobs};
 
-/// How a failed evaluation run's task time `T` is formed (algorithm-notes §5.6, decision 13).
+/// How a failed evaluation run's task time `T` is formed (docs/algorithm.md §5.6, decision 13).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum FailureTime {

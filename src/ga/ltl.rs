@@ -1,4 +1,4 @@
-//! The LTL evaluation controller (§4.2, §4.4; algorithm-notes §2.5, §5.4): one robot's row
+//! The LTL evaluation controller (§4.2, §4.4; docs/algorithm.md §2.5, §5.4): one robot's row
 //! `B_i·` of the behaviour array driving it through one evaluation run.
 //!
 //! * `B_ij` starts null. The first time antigen `j` is met a random behaviour (antibody) is

@@ -16,7 +16,7 @@
 //!   (run seed, generation, population, individual), so results do not depend on the thread
 //!   count, and a resumable [`checkpoint`] after every generation.
 //!
-//! Where the paper is silent the defaults of algorithm-notes.md §5 are used, each a field of
+//! Where the paper is silent the defaults of docs/algorithm.md §5 are used, each a field of
 //! [`GaKnobs`].
 
 pub mod checkpoint;
@@ -92,7 +92,7 @@ pub enum GaError {
 }
 
 /// The GA's knobs: the paper's constants (§4.2–4.4, §6.1) and the \[PROPOSED\] defaults of
-/// algorithm-notes.md §5 for what it leaves open.
+/// docs/algorithm.md §5 for what it leaves open.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct GaKnobs {
@@ -109,19 +109,19 @@ pub struct GaKnobs {
     pub time_limit_s: f64,
     /// Penalties in s for failing robots that passed 0, 1, 2 (or more) doors (§4.2).
     pub door_penalties_s: [f64; 3],
-    /// Failure time: limit + penalty (algorithm-notes §5.6) or the penalty alone.
+    /// Failure time: limit + penalty (docs/algorithm.md §5.6) or the penalty alone.
     pub failure_time: FailureTime,
     /// Replace a behaviour when its cumulative RL score E falls below this (§4.2: −14).
     pub e_replace_below: f64,
     /// Replace the current antigen's behaviour when the antigen has not changed for this
     /// long, in simulated s (§4.2: 60).
     pub stale_antigen_s: f64,
-    /// Upper cap on E (algorithm-notes §5.4 item 4: 100); `None` for no cap.
+    /// Upper cap on E (docs/algorithm.md §5.4 item 4: 100); `None` for no cap.
     pub e_cap: Option<f64>,
-    /// How the `|Δf|` tolerances of Table 3 are read (algorithm-notes §5.6: relative).
+    /// How the `|Δf|` tolerances of Table 3 are read (docs/algorithm.md §5.6: relative).
     pub tolerance: Tolerance,
     /// Copy the fittest robot of each population unchanged into the next generation
-    /// (algorithm-notes §5.6: off — the paper mentions no elitism).
+    /// (docs/algorithm.md §5.6: off — the paper mentions no elitism).
     pub elitism: bool,
     /// How many of a single population's fittest are assessed for convergence and saved
     /// (§4.2: 5).

@@ -5,7 +5,7 @@
 //! * **Crossover**, parents of different types `U` (a null entry counts as a type of its
 //!   own): the child copies all attribute values of one parent, picked at random.
 //! * **Crossover**, same type: one of three methods with equal probability
-//!   (algorithm-notes §5.2 \[PROPOSED\]):
+//!   (docs/algorithm.md §5.2 \[PROPOSED\]):
 //!   1. *average* — the mean of the two parents' values, rounded to the nearest integer
 //!      (halves up); `D` is never averaged but taken from a random parent;
 //!   2. *random pick* — every active attribute from a parent picked at random;
@@ -13,7 +13,7 @@
 //!      uniformly from a fixed list ([`PATTERNS_2`] … [`PATTERNS_5`]).
 //! * **Mutation** (after crossover, never after replacement): each active attribute except
 //!   `D`, with probability ε, is multiplied by `1 ± r`, `r ~ U[0.20, 0.50]` with a random
-//!   sign, rounded and clamped to the limits (algorithm-notes §5.3). Type 3's `A` stays 100.
+//!   sign, rounded and clamped to the limits (docs/algorithm.md §5.3). Type 3's `A` stays 100.
 
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
@@ -39,7 +39,7 @@ pub enum Gene {
     Ra,
 }
 
-/// The genes a type carries (algorithm-notes §5.2): type 0 `S F A D`, type 1 `S F A Rf Ra`,
+/// The genes a type carries (docs/algorithm.md §5.2): type 0 `S F A D`, type 1 `S F A Rf Ra`,
 /// types 2 and 4 `S A D`, type 3 `S D` (its `A` is fixed at 100), type 5 `S A`.
 pub fn active_genes(u: AntibodyType) -> &'static [Gene] {
     use Gene::*;

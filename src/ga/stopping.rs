@@ -19,7 +19,7 @@ pub enum StoppingRule {
     Stl,
 }
 
-/// How `|f_g − f_{g−1}| < tol` is read (algorithm-notes §5.6, decision 8).
+/// How `|f_g − f_{g−1}| < tol` is read (docs/algorithm.md §5.6, decision 8).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum Tolerance {

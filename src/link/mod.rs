@@ -7,7 +7,7 @@
 //!   [`crate::virtual_robot`]).
 //! * [`impair`] wraps any stream with Bluetooth-like throttling and latency and with fault
 //!   injection (dropped or corrupted bytes, disconnects).
-//! * [`Session`] is the conversation with one robot (epuck-protocols.md §5): drain, probe,
+//! * [`Session`] is the conversation with one robot (docs/protocols.md §5): drain, probe,
 //!   camera set-up, stop; one round trip per [`Session::sense`], an immediate
 //!   [`Session::actuate`]; resync, reconnect with backoff, stop first and last.
 

@@ -19,7 +19,7 @@ use std::time::Duration;
 use serialport::{DataBits, FlowControl, Parity, SerialPort, StopBits, TTYPort};
 use tokio::io::{AsyncReadExt, AsyncWriteExt, DuplexStream};
 
-/// Baud rate of every e-puck serial link (epuck-protocols.md §1.1).
+/// Baud rate of every e-puck serial link (docs/protocols.md §1.1).
 pub const BAUD: u32 = 115_200;
 /// Read timeout of the bridge's reader thread.
 const POLL: Duration = Duration::from_millis(20);

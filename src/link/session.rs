@@ -1,4 +1,4 @@
-//! The session with one robot (epuck-protocols.md §5, §7; the control cycle of [`crate::controller`]).
+//! The session with one robot (docs/protocols.md §5, §7; the control cycle of [`crate::controller`]).
 
 use std::time::Duration;
 

@@ -1,4 +1,4 @@
-//! Camera pixel formats and geometry (epuck-protocols.md §1.5, §3.4, §4.2).
+//! Camera pixel formats and geometry (docs/protocols.md §1.5, §3.4, §4.2).
 
 use crate::frame::CameraImage;
 
@@ -10,7 +10,7 @@ pub const SENSOR_HEIGHT: u16 = 480;
 /// ≈ 0.853, chosen so that the paper's grid, `J,1,15,3,15` (225 sensor columns), spans
 /// exactly the paper's 0.3 rad, and the direct simulator path and the wire path see the same
 /// picture. Webots' `E-puck.proto` says 0.84 rad (1.6 % less); neither is checked against a
-/// lens datasheet (epuck-protocols.md §4.2, UNCONFIRMED).
+/// lens datasheet (docs/protocols.md §4.2, UNCONFIRMED).
 pub const SENSOR_FOV_RAD: f32 = 0.3 * 640.0 / 225.0;
 
 /// Camera mode byte: greyscale, one byte per pixel.

@@ -1,4 +1,4 @@
-//! The two e-puck2 blocks shared by asercom2 (`0xF7`/`0xF8`, epuck-protocols.md §2.3–2.4) and
+//! The two e-puck2 blocks shared by asercom2 (`0xF7`/`0xF8`, docs/protocols.md §2.3–2.4) and
 //! the WiFi protocol (§3.3–3.4): the 19-byte actuator block and the 103/104-byte sensor block.
 
 use crate::frame::{Epuck2Extras, RobotModel, WheelCommand};
@@ -10,7 +10,7 @@ pub const SENSORS_LEN_SERIAL: usize = 103;
 /// Size of the WiFi `0x02` payload (§3.4): the serial block plus the button and a reserved byte.
 pub const SENSORS_LEN_WIFI: usize = 104;
 
-/// The e-puck2 "set all actuators" block (epuck-protocols.md §2.4).
+/// The e-puck2 "set all actuators" block (docs/protocols.md §2.4).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct Actuators {
     /// bit0 calibrate IR, bit1 on-board obstacle avoidance, bit2 speeds are step presets.

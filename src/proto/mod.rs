@@ -1,5 +1,5 @@
 //! Wire protocols of the e-puck robots, one sans-IO `tokio_util::codec` codec per framing,
-//! PC side and robot side (byte-level reference: `epuck-protocols.md`).
+//! PC side and robot side (byte-level reference: [`docs/protocols.md`](docs/protocols.md)).
 //!
 //! * [`sercom`]: e-puck1 advanced sercom and e-puck2 asercom2 over a serial line (Bluetooth
 //!   RFCOMM or USB): binary batches ended by 0x00, plus the ASCII lines a session needs.

@@ -1,5 +1,5 @@
 //! e-puck1 advanced sercom and e-puck2 asercom2 over a serial byte stream
-//! (epuck-protocols.md §1.2–1.6, §2).
+//! (docs/protocols.md §1.2–1.6, §2).
 //!
 //! Framing (§1.2): a byte ≥ 0x80 starts a *binary* batch — commands with fixed-size
 //! arguments, ended by 0x00, answered after the 0x00 by the concatenation of fixed-size reply

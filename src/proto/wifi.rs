@@ -1,4 +1,4 @@
-//! e-puck2 WiFi protocol over TCP port 1000 (epuck-protocols.md §3).
+//! e-puck2 WiFi protocol over TCP port 1000 (docs/protocols.md §3).
 //!
 //! PC → robot: 21-byte command packets (`0x80`, request, 19 actuator bytes). Robot → PC,
 //! streamed continuously once the first command has arrived: `0x01` + 38400-byte 160 × 120

@@ -1,5 +1,5 @@
 //! The robot side of advanced sercom (e-puck1) and asercom2 (e-puck2): what the firmware does
-//! with each parsed command (epuck-protocols.md §1.2–1.6, §2.2).
+//! with each parsed command (docs/protocols.md §1.2–1.6, §2.2).
 
 use std::time::Duration;
 

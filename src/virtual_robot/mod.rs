@@ -1,5 +1,5 @@
 //! The virtual e-puck: the robot side of all three protocols over any [`epuck_sim::Body`],
-//! behaving like the firmware in epuck-protocols.md.
+//! behaving like the firmware in docs/protocols.md.
 //!
 //! * Serial (advanced sercom on an e-puck1, asercom2 on an e-puck2): binary commands run as
 //!   soon as they are parsed, replies go out only after the 0x00 and in order, unknown binary

@@ -7,7 +7,7 @@ use std::time::Duration;
 
 use epuck_sim::Body;
 
-/// Metres per wheel step (41 mm wheel, 1000 steps per turn; epuck-protocols.md §4.1).
+/// Metres per wheel step (41 mm wheel, 1000 steps per turn; docs/protocols.md §4.1).
 const STEP_M: f64 = 0.041 * std::f64::consts::PI / 1000.0;
 /// Wheel separation in metres.
 const AXLE_M: f64 = 0.053;

@@ -1287,7 +1287,7 @@ fn differences(out: &mut String, ds: &Dataset) {
     if !ltl_flips.is_empty() {
         items.push(format!(
             "Table 7: {} significance calls differ from the paper's — {}. Likely reasons: the \
-             GA's open rules (algorithm-notes §5: failure time = limit + penalty, relative \
+             GA's open rules (docs/algorithm.md §5: failure time = limit + penalty, relative \
              |Δf| tolerance, no elitism) and our worlds. Five populations of five assess the \
              fittest robot of each population, so one population that has not yet reached the \
              finish line (task time 1250 s + a door penalty) drags ᴸq up, and reaching the \
@@ -1376,7 +1376,7 @@ fn differences(out: &mut String, ds: &Dataset) {
             items.push(format!(
                 "HDC in {w}: ˢT {:.0} s against the paper's {:.0} s. Our arenas are small and open \
                  ([PROPOSED] layouts), so random wander with obstacle avoidance covers them \
-                 quickly; the paper's HDC parameters are not published (algorithm-notes §7 \
+                 quickly; the paper's HDC parameters are not published (docs/algorithm.md §7 \
                  gives ours).",
                 mean(&v),
                 p.t
@@ -1410,7 +1410,7 @@ fn differences(out: &mut String, ds: &Dataset) {
         out,
         "Likely reasons, in order of weight:\n\n\
          1. **Worlds.** The paper's worlds exist only as figures; ours are the parametric \
-         layouts of algorithm-notes §8.2 (1.5 m arena, four pillars, 0.06 m target; World 4 with \
+         layouts of docs/algorithm.md §8.2 (1.5 m arena, four pillars, 0.06 m target; World 4 with \
          six extra obstacles; a 1.26 m pen with three obstacles and a wanderer). Arena size, \
          clutter and target size set ˢT and ˢC directly.\n\
          2. **Simulator.** Our kinematic 2D simulator with the Webots IR table and a 15 × 3 \
@@ -1419,8 +1419,8 @@ fn differences(out: &mut String, ds: &Dataset) {
          appear in our `pen` column.\n\
          3. **Seeds.** The seeded systems use behaviours our GA evolved in our World 1 with the \
          §6.4 reduced limits; their quality depends on every LTL rule the paper leaves open \
-         (algorithm-notes §5).\n\
-         4. **Open rules.** RL scores where the paper is silent (algorithm-notes §2), the HDC's \
+         (docs/algorithm.md §5).\n\
+         4. **Open rules.** RL scores where the paper is silent (docs/algorithm.md §2), the HDC's \
          parameters (§7), the unseeded systems' random sets (drawn within Table 2 limits), the \
          wheel-speed semantics (§3.2) — each is a [PROPOSED] default.\n\
          5. **Sampling.** 30 trials per cell (as the paper): confidence levels near 99 % flip \
