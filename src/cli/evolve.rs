@@ -14,6 +14,7 @@
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicU32, Ordering};
 use std::time::Instant;
 
 use anyhow::{Context, bail};
@@ -201,33 +202,76 @@ pub fn seeds_file(
     }
 }
 
-fn progress(quiet: bool, generations: u64) -> ProgressBar {
+/// The progress line: elapsed time, the generation against its cap (the criteria usually stop
+/// the run earlier, so the cap is not shown as a total), then the last generation's figures,
+/// cut to the terminal's width (`{wide_msg}`).
+fn progress(quiet: bool, cap: &str) -> ProgressBar {
     let bar = ProgressBar::with_draw_target(
-        Some(generations),
+        None,
         if quiet {
             ProgressDrawTarget::hidden()
         } else {
             ProgressDrawTarget::stderr()
         },
     );
-    let style = ProgressStyle::with_template("{elapsed_precise} gen {pos}/{len} {wide_msg}")
-        .unwrap_or_else(|_| ProgressStyle::default_bar());
+    let template = format!("{{elapsed_precise}} gen {{pos}} ({cap}) {{wide_msg}}");
+    let style =
+        ProgressStyle::with_template(&template).unwrap_or_else(|_| ProgressStyle::default_bar());
     bar.set_style(style);
     bar
 }
 
+/// One generation in a few words (most important first, so a narrow terminal keeps them).
 fn describe(rec: &GenerationRecord) -> String {
     format!(
-        "best T={:.0} C={:.0} f={:.0} | assessed f={:.0} Lq={:.0} | Z_U={:.2} Z_S={:.2} | finished {}",
-        rec.best.t,
-        rec.best.c,
-        rec.best.f,
-        rec.assessed.f,
-        rec.quality,
-        rec.z_u,
-        rec.z_s,
-        rec.finished
+        "Lq={:.0} T={:.0} C={:.1} | best f={:.0} | Z_U={:.2} Z_S={:.2} | {} finished",
+        rec.quality, rec.assessed.t, rec.assessed.c, rec.best.f, rec.z_u, rec.z_s, rec.finished
     )
+}
+
+/// Refuse worlds the GA cannot score: the LTL fitness (paper §4.2) is the time to a finish
+/// line through doors; the STL worlds (world3, world4, pen) have a target instead.
+fn check_ltl_world(name: &str, world: &epuck_sim::World) -> anyhow::Result<()> {
+    if world.finish.is_none() {
+        bail!(
+            "--world {name}: no finish line, so every robot would fail its evaluation: the GA \
+             (paper §4) evolves in an LTL course with a finish line (world1, world2, or a world \
+             file with [finish]); {name} is for the AIS (`epuckd --transport sim --world {name}`) \
+             and the experiments"
+        );
+    }
+    Ok(())
+}
+
+/// Ctrl-C: say where the last checkpoint is and how to continue, then exit 130.
+fn on_ctrl_c(bar: ProgressBar, checkpoint: PathBuf, done: std::sync::Arc<AtomicU32>) {
+    std::thread::spawn(move || {
+        let Ok(rt) = tokio::runtime::Builder::new_current_thread()
+            .enable_io()
+            .build()
+        else {
+            return;
+        };
+        if rt.block_on(tokio::signal::ctrl_c()).is_err() {
+            return;
+        }
+        bar.abandon();
+        let g = done.load(Ordering::SeqCst);
+        if g == 0 {
+            eprintln!("interrupted before the first generation finished: nothing to resume");
+        } else {
+            let mut cmd: Vec<String> = std::env::args().collect();
+            if !cmd.iter().any(|a| a == "--resume") {
+                cmd.push("--resume".into());
+            }
+            eprintln!(
+                "interrupted: {g} generation(s) are saved in {}; continue with:\n  {}",
+                checkpoint.display(),
+                cmd.join(" ")
+            );
+        }
+        std::process::exit(130);
+    });
 }
 
 /// Entry point.
@@ -254,6 +298,7 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
     };
     let world = epuck_sim::World::load(&args.world)
         .map_err(|e| anyhow::anyhow!("--world {}: {e}", args.world))?;
+    check_ltl_world(&args.world, &world)?;
     let mut eval = cfg_file.eval.clone();
     eval.ltl.perception.antigens = scheme;
     let knobs = cfg_file.ga.clone();
@@ -297,9 +342,14 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
         }
         b.build().context("cannot start the worker threads")?
     };
-    let cap = u64::from(args.max_generations.unwrap_or(32).min(32));
-    let bar = progress(args.quiet, cap);
+    let cap = match args.max_generations {
+        Some(n) => format!("stops by {n}"),
+        None => "cap g>30".to_string(),
+    };
+    let bar = progress(args.quiet, &cap);
     bar.set_position(u64::from(state.generation));
+    let done = std::sync::Arc::new(AtomicU32::new(state.generation));
+    on_ctrl_c(bar.clone(), cp_path.clone(), done.clone());
     bar.set_message(format!(
         "{} {}×{} seed {}{}",
         args.world,
@@ -316,6 +366,7 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
         match step {
             StepOutcome::Continue(rec, next) => {
                 next.save(&cp_path).map_err(|e| anyhow::anyhow!("{e}"))?;
+                done.store(next.generation, Ordering::SeqCst);
                 bar.set_position(u64::from(next.generation));
                 bar.set_message(describe(&rec));
                 state = next;

@@ -85,9 +85,34 @@ struct RunArgs {
     /// No progress bars.
     #[arg(long)]
     quiet: bool,
-    /// Output directory.
+    /// Output directory (must be empty or new, unless --force).
     #[arg(long)]
     out: PathBuf,
+    /// Write into a non-empty --out directory, overwriting what is there.
+    #[arg(long)]
+    force: bool,
+}
+
+/// Refuse to write into a directory that already holds files (a previous run's report and
+/// CSVs would be silently mixed with or replaced by this one's), unless `force`.
+fn check_out_dir(out: &std::path::Path, force: bool) -> anyhow::Result<()> {
+    let Ok(entries) = std::fs::read_dir(out) else {
+        return Ok(()); // does not exist yet (or is not a directory: the writer will say)
+    };
+    let mut names: Vec<String> = entries
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    if names.is_empty() || force {
+        return Ok(());
+    }
+    names.sort();
+    anyhow::bail!(
+        "--out {}: not empty ({} entries, e.g. {}); choose a new directory, or add --force to overwrite",
+        out.display(),
+        names.len(),
+        names[0]
+    )
 }
 
 fn load_seeds(path: &Option<PathBuf>) -> anyhow::Result<Option<SeedsSource>> {
@@ -101,6 +126,7 @@ fn load_seeds(path: &Option<PathBuf>) -> anyhow::Result<Option<SeedsSource>> {
 
 fn run_cmd(a: RunArgs) -> anyhow::Result<()> {
     let start = Instant::now();
+    check_out_dir(&a.out, a.force)?;
     if let Some(n) = a.threads {
         rayon::ThreadPoolBuilder::new()
             .num_threads(n)
