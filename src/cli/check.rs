@@ -780,7 +780,8 @@ mod tests {
         let base = LinkConfig::default();
         let c = large_frame_config(&base, RobotModel::Epuck1, Protocol::Sercom);
         assert_eq!((c.camera_width, c.camera_height), (41, 41));
-        assert!(2 * 41 * 41 <= EPUCK1_IMAGE_BUFFER - 3);
+        let bytes = 2 * usize::from(c.camera_width) * usize::from(c.camera_height);
+        assert!(bytes <= EPUCK1_IMAGE_BUFFER - 3);
         c.validate().unwrap();
         let c = large_frame_config(&base, RobotModel::Epuck2, Protocol::Sercom);
         assert_eq!((c.camera_width, c.camera_height), (45, 45));
