@@ -107,5 +107,8 @@ fn a_link_fault_reaches_the_journal_at_warning_priority() {
         1,
         "{text}"
     );
+    // ... and a recovered fault is one warning, not a warning plus the session's own lines.
+    assert!(!text.contains("reconnected"), "{text}");
+    assert!(!text.contains("recovering"), "{text}");
     assert!(text.contains("<6>SIGTERM: stopping"), "{text}");
 }

@@ -825,7 +825,7 @@ impl Session {
             match self.connect_once().await {
                 Ok(()) => {
                     self.counters.reconnects += 1;
-                    tracing::info!(%target, attempts, "reconnected");
+                    tracing::debug!(%target, attempts, "reconnected");
                     return Ok(());
                 }
                 Err(e) if !e.is_transient() => return Err(e),
