@@ -553,6 +553,12 @@ async fn sensors(
                 "IR{i} reads 4095 every time (saturated: blinded, or the robot is touching something)"
             ));
             "  <- saturated"
+        } else if st.min == st.max && prox.len() >= 5 {
+            f.warnings.push(format!(
+                "IR{i} reads {} every time: a live sensor is noisy (stuck?)",
+                st.min
+            ));
+            "  <- constant"
         } else {
             ""
         };
