@@ -88,12 +88,14 @@ pub mod body;
 pub mod controller;
 pub mod geom;
 pub mod ir;
+pub mod physics;
 pub mod render;
 pub mod sim;
 pub mod world;
 
 pub use body::Body;
 pub use ir::IrTable;
+pub use physics::Physics;
 pub use sim::{
     CONTROL_PERIOD, Pose, SUBSTEP, Sim, SimConfig, SpeedUnit, SupervisorStatus, Trajectory,
 };

@@ -10,7 +10,8 @@ use crate::body::Body;
 use crate::controller::WanderAvoid;
 use crate::geom::{Geom, V2, segments_cross};
 use crate::ir::{IR_POSES, IrTable, gaussian, reading};
-use crate::world::{Rect, ShapeKind, World, box_geom};
+use crate::physics::{BodyState, G, Physics, RapierWorld, ShapeSpec};
+use crate::world::{ObjectDynamics, Rect, ShapeKind, World, box_geom, object_dynamics};
 
 /// The e-puck's body radius (m), Webots' bounding cylinder (epuck-protocols.md §4.1).
 pub const BODY_RADIUS: f64 = 0.037;
@@ -121,6 +122,17 @@ pub struct SimConfig {
     /// Record the trajectory (one pose per 192 ms) for rendering.
     #[serde(default = "d_true")]
     pub record_trajectory: bool,
+    /// The physics backend (`"kinematic"` or `"rapier"`; see [`crate::physics`]).
+    #[serde(default, skip_serializing_if = "Physics::is_kinematic")]
+    pub physics: Physics,
+    /// rapier backend: skip the solver in substeps where nothing can touch (exact; `false`
+    /// steps rapier every substep, the reference for `bench sim`).
+    #[serde(default = "d_true", skip_serializing_if = "is_true")]
+    pub rapier_free_flight: bool,
+}
+
+fn is_true(b: &bool) -> bool {
+    *b
 }
 
 impl SimConfig {
@@ -146,6 +158,8 @@ impl Default for SimConfig {
             camera_height: d_cam_h(),
             camera_range: d_cam_range(),
             record_trajectory: true,
+            physics: Physics::Kinematic,
+            rapier_free_flight: true,
         }
     }
 }
@@ -257,6 +271,9 @@ pub struct Static {
     pub active: bool,
     /// What it is.
     pub kind: StaticKind,
+    /// Moved by the physics this run (a movable object on the rapier backend).
+    pub moving: bool,
+    dynamics: Option<ObjectDynamics>,
     colour565: u16,
     bc: V2,
     br: f64,
@@ -274,10 +291,28 @@ impl Static {
             visible: true,
             active: kind != StaticKind::Door,
             kind,
+            moving: false,
+            dynamics: None,
             colour565: rgb565(colour),
             bc,
             br,
         }
+    }
+
+    fn with_dynamics(mut self, d: ObjectDynamics, physics: Physics) -> Static {
+        self.moving = d.movable && physics == Physics::Rapier;
+        self.dynamics = Some(d);
+        self
+    }
+
+    /// Move a movable object (rapier backend).
+    fn set_pose(&mut self, c: V2, rot: V2) {
+        self.geom = match self.geom {
+            Geom::Circle { r, .. } => Geom::Circle { c, r },
+            Geom::Box { half, .. } => Geom::Box { c, half, rot },
+            g @ Geom::Segment { .. } => g,
+        };
+        self.bc = c;
     }
 }
 
@@ -285,6 +320,7 @@ impl Static {
 struct Arc {
     dx: f64,
     dy: f64,
+    dth: f64,
     rot: V2,
     chord: f64,
     moving: bool,
@@ -302,6 +338,10 @@ struct Robot {
     /// A lower bound on the gap (m) between the body and every active solid static shape,
     /// capped at [`GAP_CAP`]; kept up to date by subtracting each substep's displacement.
     gap: f64,
+    /// Velocity (m/s; rapier backend).
+    vel: V2,
+    /// Angular velocity (rad/s; rapier backend).
+    angvel: f64,
 }
 
 /// The cap on [`Robot::gap`]: shapes beyond the neighbour list are at least this far.
@@ -323,6 +363,8 @@ impl Robot {
             nbr_centre: V2::new(f64::INFINITY, f64::INFINITY),
             nbr: Vec::new(),
             gap: f64::NEG_INFINITY,
+            vel: V2::default(),
+            angvel: 0.0,
         }
     }
 }
@@ -332,6 +374,9 @@ struct Wanderer {
     ctrl: WanderAvoid,
     follow: bool,
 }
+
+/// Reused buffers of the rapier substep: body states, moved objects, grip flags.
+type RapierScratch = (Vec<BodyState>, Vec<(usize, V2, V2)>, Vec<bool>);
 
 /// Stream ids for the seeded ChaCha8 generators (one per purpose and run).
 const STREAM_PLACE: u64 = 1;
@@ -366,6 +411,12 @@ pub struct Sim {
     vmax_high: bool,
     status: SupervisorStatus,
     trajectory: Trajectory,
+    /// The rapier world of this run (rapier backend only).
+    rapier: Option<Box<RapierWorld>>,
+    /// Indices of the statics that move this run.
+    movers: Vec<usize>,
+    rapier_scratch: RapierScratch,
+    rapier_substeps: u64,
 }
 
 impl Sim {
@@ -419,6 +470,10 @@ impl Sim {
             vmax_high: false,
             status: SupervisorStatus::default(),
             trajectory: Trajectory::default(),
+            rapier: None,
+            movers: Vec::new(),
+            rapier_scratch: (Vec::new(), Vec::new(), Vec::new()),
+            rapier_substeps: 0,
         };
         sim.reset_run(0);
         sim
@@ -472,20 +527,39 @@ impl Sim {
                 statics.push(Static::new(g, s.colour, s.height, StaticKind::Wall));
             }
         }
+        let physics = self.cfg.physics;
         for b in &w.boxes {
-            statics.push(Static::new(
-                box_geom(b),
-                b.colour,
+            let g = box_geom(b);
+            let d = object_dynamics(
+                b.movable,
+                b.mass,
+                b.density,
+                b.friction,
+                b.floor_friction,
+                &g,
                 b.height,
-                StaticKind::Obstacle,
-            ));
+            );
+            statics.push(
+                Static::new(g, b.colour, b.height, StaticKind::Obstacle).with_dynamics(d, physics),
+            );
         }
         for c in &w.cylinders {
             let g = Geom::Circle {
                 c: V2::from_arr(c.center),
                 r: c.radius,
             };
-            statics.push(Static::new(g, c.colour, c.height, StaticKind::Obstacle));
+            let d = object_dynamics(
+                c.movable,
+                c.mass,
+                c.density,
+                c.friction,
+                c.floor_friction,
+                &g,
+                c.height,
+            );
+            statics.push(
+                Static::new(g, c.colour, c.height, StaticKind::Obstacle).with_dynamics(d, physics),
+            );
         }
         for m in &w.markers {
             let g = Geom::Segment {
@@ -547,8 +621,19 @@ impl Sim {
                 ShapeKind::Cylinder => Geom::Circle { c, r: half },
             };
             self.target = Some(self.statics.len());
-            self.statics
-                .push(Static::new(g, t.colour, t.height, StaticKind::Target));
+            let d = object_dynamics(
+                t.movable,
+                t.mass,
+                t.density,
+                t.friction,
+                t.floor_friction,
+                &g,
+                t.height,
+            );
+            self.statics.push(
+                Static::new(g, t.colour, t.height, StaticKind::Target)
+                    .with_dynamics(d, self.cfg.physics),
+            );
         }
         // Random obstacles.
         for ro in self.world.random_obstacles.clone() {
@@ -576,8 +661,19 @@ impl Sim {
                     },
                     ShapeKind::Cylinder => Geom::Circle { c, r: half },
                 };
-                self.statics
-                    .push(Static::new(g, ro.colour, ro.height, StaticKind::Obstacle));
+                let d = object_dynamics(
+                    ro.movable,
+                    ro.mass,
+                    ro.density,
+                    ro.friction,
+                    ro.floor_friction,
+                    &g,
+                    ro.height,
+                );
+                self.statics.push(
+                    Static::new(g, ro.colour, ro.height, StaticKind::Obstacle)
+                        .with_dynamics(d, self.cfg.physics),
+                );
             }
         }
         // Wanderers.
@@ -605,6 +701,10 @@ impl Sim {
                 });
             }
         }
+        self.movers = (0..self.statics.len())
+            .filter(|&k| self.statics[k].moving)
+            .collect();
+        self.rapier = (self.cfg.physics == Physics::Rapier).then(|| Box::new(self.build_rapier()));
         for i in 0..self.robots.len() {
             self.recompute_gap(i);
         }
@@ -712,6 +812,8 @@ impl Sim {
         r.p = p;
         r.h = V2::from_angle(heading);
         r.nbr_centre = V2::new(f64::INFINITY, f64::INFINITY);
+        r.vel = V2::default();
+        r.angvel = 0.0;
         self.recompute_gap(0);
         self.ir_cache = None;
         self.room = self.world.room_of(p).or(self.room);
@@ -789,6 +891,7 @@ impl Sim {
         rb.arc = Arc {
             dx,
             dy,
+            dth,
             rot: V2::new(c, s),
             chord: dx.hypot(dy),
             moving: l != 0 || r != 0,
@@ -810,7 +913,11 @@ impl Sim {
         let mut list = std::mem::take(&mut self.robots[i].nbr);
         list.clear();
         for (k, s) in self.statics.iter().enumerate() {
-            if s.solid && (s.bc - c).norm() - s.br <= reach && s.geom.signed_distance(c) <= reach {
+            if s.solid
+                && !s.moving
+                && (s.bc - c).norm() - s.br <= reach
+                && s.geom.signed_distance(c) <= reach
+            {
                 list.push(k as u32);
             }
         }
@@ -941,18 +1048,189 @@ impl Sim {
         self.recompute_gap(i);
     }
 
+    /// Gap between a body at `p` and the nearest movable object (rapier backend).
+    fn mover_gap(&self, p: V2) -> f64 {
+        self.movers
+            .iter()
+            .map(|&k| self.statics[k].geom.signed_distance(p) - BODY_RADIUS)
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// The rapier world of the current run (robots, statics, doors, movable objects).
+    fn build_rapier(&self) -> RapierWorld {
+        let dynamics = self.world.dynamics;
+        let shapes: Vec<ShapeSpec> = self
+            .statics
+            .iter()
+            .map(|s| ShapeSpec {
+                geom: s.geom,
+                friction: s.dynamics.map_or(dynamics.wall_friction, |d| d.friction),
+                movable: s
+                    .dynamics
+                    .filter(|_| s.moving)
+                    .map(|d| (d.mass, d.floor_friction)),
+                door: s.kind == StaticKind::Door,
+                solid: s.solid,
+            })
+            .collect();
+        let robots: Vec<BodyState> = self
+            .robots
+            .iter()
+            .map(|r| BodyState {
+                p: r.p,
+                h: r.h,
+                v: r.vel,
+                w: r.angvel,
+            })
+            .collect();
+        RapierWorld::new(
+            &shapes,
+            &robots,
+            BODY_RADIUS,
+            dynamics.robot_mass,
+            dynamics.robot_friction,
+            SUBSTEP_S,
+        )
+    }
+
+    /// How many substeps this simulator has run on rapier's solver and in free flight (see
+    /// [`crate::physics`]); `(0, 0)` on the kinematic backend.
+    pub fn rapier_substeps(&self) -> (u64, u64) {
+        match &self.rapier {
+            Some(rw) => (rw.steps, self.rapier_substeps.saturating_sub(rw.steps)),
+            None => (0, 0),
+        }
+    }
+
+    /// One substep on the rapier backend (see [`crate::physics`]): the wheels' traction,
+    /// then either free flight (nothing can touch) or one rapier step.
+    fn rapier_substep(&mut self) {
+        let Some(mut rw) = self.rapier.take() else {
+            return;
+        };
+        self.rapier_substeps += 1;
+        let dt = SUBSTEP_S;
+        let grip = self.world.dynamics.wheel_grip * G * dt;
+        let ang_grip = grip * AXLE / (BODY_RADIUS * BODY_RADIUS);
+        let skin = 1e-3;
+        let at_rest = rw.floor_friction(dt);
+        let mut free = at_rest && self.cfg.rapier_free_flight;
+        let (mut states, mut moved, mut exact) = std::mem::take(&mut self.rapier_scratch);
+        exact.clear();
+        let n = self.robots.len();
+        for i in 0..n {
+            let rb = &mut self.robots[i];
+            let (l, r) = rb.wheels;
+            rb.steps_milli[0] += i64::from(l) * SUBSTEP_MS;
+            rb.steps_milli[1] += i64::from(r) * SUBSTEP_MS;
+            // The velocity that lands on the exact arc, reached within the tyres' grip.
+            let (vd, wd) = if rb.arc.moving {
+                (
+                    (rb.h * rb.arc.dx + rb.h.perp() * rb.arc.dy) * (1.0 / dt),
+                    rb.arc.dth / dt,
+                )
+            } else {
+                (V2::default(), 0.0)
+            };
+            let dv = vd - rb.vel;
+            let dvn = dv.norm();
+            let dw = wd - rb.angvel;
+            let ok = dvn <= grip && dw.abs() <= ang_grip;
+            rb.vel = if dvn <= grip {
+                vd
+            } else {
+                rb.vel + dv * (grip / dvn)
+            };
+            rb.angvel = if dw.abs() <= ang_grip {
+                wd
+            } else {
+                rb.angvel + ang_grip * dw.signum()
+            };
+            exact.push(ok);
+        }
+        // Can anything touch in this substep?
+        if free {
+            for i in 0..n {
+                let travel = self.robots[i].vel.norm() * dt;
+                if self.robots[i].gap <= travel + skin {
+                    self.recompute_gap(i);
+                }
+                let p = self.robots[i].p;
+                if self.robots[i].gap <= travel + skin || self.mover_gap(p) <= travel + skin {
+                    free = false;
+                    break;
+                }
+                for j in i + 1..n {
+                    let q = &self.robots[j];
+                    let reach = travel + q.vel.norm() * dt + skin;
+                    if (q.p - p).norm() - 2.0 * BODY_RADIUS <= reach {
+                        free = false;
+                    }
+                }
+                if !free {
+                    break;
+                }
+            }
+        }
+        if free {
+            for (i, &ok) in exact.iter().enumerate() {
+                let rb = &mut self.robots[i];
+                let (p0, h) = (rb.p, rb.h);
+                if ok && rb.arc.moving {
+                    rb.p = p0 + h * rb.arc.dx + h.perp() * rb.arc.dy;
+                    let nh = h.rot(rb.arc.rot);
+                    rb.h = nh * (1.5 - 0.5 * nh.norm2());
+                } else if rb.vel != V2::default() || rb.angvel != 0.0 {
+                    rb.p = p0 + rb.vel * dt;
+                    rb.h = h.rot(V2::from_angle(rb.angvel * dt));
+                }
+                let moved = (rb.p - p0).norm() * (1.0 + 1e-9) + 1e-12;
+                rb.gap -= moved;
+            }
+        } else {
+            states.clear();
+            states.extend(self.robots.iter().map(|r| BodyState {
+                p: r.p,
+                h: r.h,
+                v: r.vel,
+                w: r.angvel,
+            }));
+            rw.step(&mut states, &mut moved);
+            for (r, s) in self.robots.iter_mut().zip(&states) {
+                r.p = s.p;
+                r.h = s.h;
+                r.vel = s.v;
+                r.angvel = s.w;
+            }
+            for &(k, c, rot) in &moved {
+                self.statics[k].set_pose(c, rot);
+            }
+            for i in 0..n {
+                self.recompute_gap(i);
+            }
+        }
+        self.rapier_scratch = (states, moved, exact);
+        self.rapier = Some(rw);
+    }
+
     fn substep(&mut self) {
         self.substeps += 1;
         let prev = self.robots[0].p;
-        for i in 0..self.robots.len() {
-            self.move_robot(i);
+        if self.rapier.is_some() {
+            self.rapier_substep();
+        } else {
+            for i in 0..self.robots.len() {
+                self.move_robot(i);
+            }
         }
         let p = self.robots[0].p;
         // Physical contacts (ground truth).
         if self.robots[0].gap == f64::NEG_INFINITY {
             self.recompute_gap(0);
         }
-        let touching = self.robots[0].gap <= CONTACT_EPS || self.robot_gap(0) <= CONTACT_EPS;
+        let touching = self.robots[0].gap <= CONTACT_EPS
+            || self.robot_gap(0) <= CONTACT_EPS
+            || self.mover_gap(p) <= CONTACT_EPS;
         if touching && !self.touching {
             self.status.contacts += 1;
             self.trajectory.contacts.push([p.x, p.y]);
@@ -996,6 +1274,9 @@ impl Sim {
     fn close_door(&mut self, d: usize) {
         let si = self.doors[d];
         self.statics[si].active = true;
+        if let Some(rw) = &mut self.rapier {
+            rw.enable(si);
+        }
         self.status.doors_passed += 1;
         for i in 0..self.robots.len() {
             self.recompute_gap(i);
@@ -1029,6 +1310,8 @@ impl Sim {
                 r.p = p;
                 r.h = V2::from_angle(heading);
                 r.nbr_centre = V2::new(f64::INFINITY, f64::INFINITY);
+                r.vel = V2::default();
+                r.angvel = 0.0;
             }
             None => self.robots[i].p = old,
         }
@@ -1117,7 +1400,10 @@ impl Sim {
             .iter()
             .enumerate()
             .any(|(j, q)| j != i && (q.p - p).norm2() < (IR_REACH + 2.0 * BODY_RADIUS).powi(2));
-        if nbr.is_empty() && !robots_near {
+        let movers_near = self.movers.iter().any(|&k| {
+            self.statics[k].geom.signed_distance(p) < IR_REACH + BODY_RADIUS + CONTACT_EPS
+        });
+        if nbr.is_empty() && !robots_near && !movers_near {
             // Nothing within reach: every sensor reads the table's last row.
             let (v, n) = table.lookup(range);
             for (s, z) in zs.iter().enumerate() {
@@ -1138,6 +1424,11 @@ impl Sim {
                     if st.active
                         && let Some(t) = st.geom.ray(o, u, best)
                     {
+                        best = t;
+                    }
+                }
+                for &k in &self.movers {
+                    if let Some(t) = self.statics[k].geom.ray(o, u, best) {
                         best = t;
                     }
                 }

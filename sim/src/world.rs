@@ -79,6 +79,24 @@
 //! region = { min = [0, 0], max = [1, 1] } # or `at = [x, y]` (+ optional heading_deg)
 //! follow_robot = true                   # kept in the mission robot's room (paper §4.2)
 //! speed = 300                           # cruise speed, steps/s
+//!
+//! [dynamics]                            # rapier backend only (docs/physics.md); defaults:
+//! robot_mass = 0.16                     # kg per e-puck (mission robot and wanderers)
+//! wheel_grip = 0.8                      # tyre friction: Δv ≤ grip·g·dt, beyond it wheels slip
+//! robot_friction = 0.3                  # contact friction of the e-puck's body
+//! wall_friction = 0.3                   # contact friction of walls and doors
+//! ```
+//!
+//! Boxes, cylinders, the target and random obstacles also take these keys, used only by the
+//! rapier backend (the kinematic backend keeps every object fixed), so every world runs
+//! unchanged on both:
+//!
+//! ```toml
+//! movable = false                       # true: a dynamic body the robots push (pen's ball)
+//! mass = 0.03                           # kg; absent: density × area × height
+//! density = 400.0                       # kg/m³
+//! friction = 0.4                        # contact friction against robots / objects
+//! floor_friction = 0.3                  # Coulomb floor friction: decelerates at μ·g
 //! ```
 //!
 //! The paper gives none of the sizes (they are only in its Figs 2–6); the built-in worlds
@@ -136,6 +154,70 @@ fn default_true() -> bool {
 }
 fn default_wander_speed() -> i16 {
     300
+}
+fn default_density() -> f64 {
+    400.0
+}
+fn default_friction() -> f64 {
+    0.4
+}
+fn default_floor_friction() -> f64 {
+    0.3
+}
+fn default_robot_mass() -> f64 {
+    0.16
+}
+fn default_wheel_grip() -> f64 {
+    0.8
+}
+fn default_robot_friction() -> f64 {
+    0.3
+}
+fn default_wall_friction() -> f64 {
+    0.3
+}
+
+/// What a movable object needs from its spec: mass (kg), contact friction, floor friction.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ObjectDynamics {
+    /// Mass (kg).
+    pub mass: f64,
+    /// Contact friction coefficient.
+    pub friction: f64,
+    /// Floor (Coulomb) friction coefficient.
+    pub floor_friction: f64,
+    /// Pushed by robots on the rapier backend.
+    pub movable: bool,
+}
+
+/// The robots' and walls' dynamics (`[dynamics]`, rapier backend only; every field defaulted).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DynamicsSpec {
+    /// Mass of an e-puck (kg).
+    #[serde(default = "default_robot_mass")]
+    pub robot_mass: f64,
+    /// Tyre–floor friction coefficient: the most the wheels can change the body's velocity
+    /// is `wheel_grip · g` per second; beyond that they slip.
+    #[serde(default = "default_wheel_grip")]
+    pub wheel_grip: f64,
+    /// Contact friction coefficient of the e-puck's body.
+    #[serde(default = "default_robot_friction")]
+    pub robot_friction: f64,
+    /// Contact friction coefficient of walls and doors.
+    #[serde(default = "default_wall_friction")]
+    pub wall_friction: f64,
+}
+
+impl Default for DynamicsSpec {
+    fn default() -> Self {
+        DynamicsSpec {
+            robot_mass: default_robot_mass(),
+            wheel_grip: default_wheel_grip(),
+            robot_friction: default_robot_friction(),
+            wall_friction: default_wall_friction(),
+        }
+    }
 }
 
 /// An axis-aligned rectangle.
@@ -242,6 +324,23 @@ pub struct BoxSpec {
     /// Height (m).
     #[serde(default = "default_height")]
     pub height: f64,
+    /// rapier backend: pushed by robots instead of fixed (the kinematic backend keeps every
+    /// object fixed).
+    #[serde(default)]
+    pub movable: bool,
+    /// rapier backend: mass (kg) of a movable object; default `density` × volume.
+    #[serde(default)]
+    pub mass: Option<f64>,
+    /// rapier backend: density (kg/m³) when `mass` is absent.
+    #[serde(default = "default_density")]
+    pub density: f64,
+    /// rapier backend: contact friction coefficient against robots and other objects.
+    #[serde(default = "default_friction")]
+    pub friction: f64,
+    /// rapier backend: Coulomb friction against the floor of a movable object (it
+    /// decelerates at `floor_friction · g`).
+    #[serde(default = "default_floor_friction")]
+    pub floor_friction: f64,
 }
 
 /// A cylinder (`[[cylinders]]`).
@@ -258,6 +357,23 @@ pub struct CylinderSpec {
     /// Height (m).
     #[serde(default = "default_height")]
     pub height: f64,
+    /// rapier backend: pushed by robots instead of fixed (the kinematic backend keeps every
+    /// object fixed).
+    #[serde(default)]
+    pub movable: bool,
+    /// rapier backend: mass (kg) of a movable object; default `density` × volume.
+    #[serde(default)]
+    pub mass: Option<f64>,
+    /// rapier backend: density (kg/m³) when `mass` is absent.
+    #[serde(default = "default_density")]
+    pub density: f64,
+    /// rapier backend: contact friction coefficient against robots and other objects.
+    #[serde(default = "default_friction")]
+    pub friction: f64,
+    /// rapier backend: Coulomb friction against the floor of a movable object (it
+    /// decelerates at `floor_friction · g`).
+    #[serde(default = "default_floor_friction")]
+    pub floor_friction: f64,
 }
 
 /// A door (`[[doors]]`).
@@ -323,6 +439,23 @@ pub struct TargetSpec {
     /// Gap (m) between the robot's body and the target that counts as reached.
     #[serde(default = "default_reach")]
     pub reach: f64,
+    /// rapier backend: pushed by robots instead of fixed (the kinematic backend keeps every
+    /// object fixed).
+    #[serde(default)]
+    pub movable: bool,
+    /// rapier backend: mass (kg) of a movable object; default `density` × volume.
+    #[serde(default)]
+    pub mass: Option<f64>,
+    /// rapier backend: density (kg/m³) when `mass` is absent.
+    #[serde(default = "default_density")]
+    pub density: f64,
+    /// rapier backend: contact friction coefficient against robots and other objects.
+    #[serde(default = "default_friction")]
+    pub friction: f64,
+    /// rapier backend: Coulomb friction against the floor of a movable object (it
+    /// decelerates at `floor_friction · g`).
+    #[serde(default = "default_floor_friction")]
+    pub floor_friction: f64,
 }
 
 /// Obstacles re-placed at random every run (`[[random_obstacles]]`).
@@ -344,6 +477,23 @@ pub struct RandomObstaclesSpec {
     /// Height (m).
     #[serde(default = "default_height")]
     pub height: f64,
+    /// rapier backend: pushed by robots instead of fixed (the kinematic backend keeps every
+    /// object fixed).
+    #[serde(default)]
+    pub movable: bool,
+    /// rapier backend: mass (kg) of a movable object; default `density` × volume.
+    #[serde(default)]
+    pub mass: Option<f64>,
+    /// rapier backend: density (kg/m³) when `mass` is absent.
+    #[serde(default = "default_density")]
+    pub density: f64,
+    /// rapier backend: contact friction coefficient against robots and other objects.
+    #[serde(default = "default_friction")]
+    pub friction: f64,
+    /// rapier backend: Coulomb friction against the floor of a movable object (it
+    /// decelerates at `floor_friction · g`).
+    #[serde(default = "default_floor_friction")]
+    pub floor_friction: f64,
 }
 
 /// A wandering dummy e-puck (`[[wanderers]]`).
@@ -422,6 +572,9 @@ pub struct World {
     /// Wandering dummies.
     #[serde(default)]
     pub wanderers: Vec<WandererSpec>,
+    /// Robot and wall dynamics for the rapier backend.
+    #[serde(default)]
+    pub dynamics: DynamicsSpec,
 }
 
 /// Why a world could not be loaded. Displays as one line naming the source and the field.
@@ -741,6 +894,47 @@ impl World {
                 );
             }
         }
+        for (i, b) in self.boxes.iter().enumerate() {
+            check_dynamics(
+                &format!("boxes[{i}]"),
+                b.mass,
+                b.density,
+                b.friction,
+                b.floor_friction,
+            )?;
+        }
+        for (i, c) in self.cylinders.iter().enumerate() {
+            check_dynamics(
+                &format!("cylinders[{i}]"),
+                c.mass,
+                c.density,
+                c.friction,
+                c.floor_friction,
+            )?;
+        }
+        if let Some(t) = &self.target {
+            check_dynamics("target", t.mass, t.density, t.friction, t.floor_friction)?;
+        }
+        for (i, r) in self.random_obstacles.iter().enumerate() {
+            check_dynamics(
+                &format!("random_obstacles[{i}]"),
+                r.mass,
+                r.density,
+                r.friction,
+                r.floor_friction,
+            )?;
+        }
+        let d = &self.dynamics;
+        for (k, v, lo) in [
+            ("robot_mass", d.robot_mass, 1e-3),
+            ("wheel_grip", d.wheel_grip, 1e-3),
+            ("robot_friction", d.robot_friction, 0.0),
+            ("wall_friction", d.wall_friction, 0.0),
+        ] {
+            if !(v.is_finite() && v >= lo && v <= 10.0) {
+                return bad(format!("dynamics.{k}"), format!("{v} must be in {lo}..=10"));
+            }
+        }
         if self.fixed_solids().is_empty() {
             return bad("walls".into(), "the world has no solid objects".into());
         }
@@ -758,6 +952,60 @@ impl World {
         }
         Ok(())
     }
+}
+
+/// The dynamics of an object of shape `geom` and `height` from its spec's fields: `mass`, or
+/// else `density` × area × height.
+pub(crate) fn object_dynamics(
+    movable: bool,
+    mass: Option<f64>,
+    density: f64,
+    friction: f64,
+    floor_friction: f64,
+    geom: &Geom,
+    height: f64,
+) -> ObjectDynamics {
+    let area = match *geom {
+        Geom::Segment { .. } => 0.0,
+        Geom::Circle { r, .. } => std::f64::consts::PI * r * r,
+        Geom::Box { half, .. } => 4.0 * half.x * half.y,
+    };
+    ObjectDynamics {
+        mass: mass.unwrap_or(density * area * height).max(1e-4),
+        friction,
+        floor_friction,
+        movable,
+    }
+}
+
+/// Check the dynamics fields of `[[f]]`.
+fn check_dynamics(
+    f: &str,
+    mass: Option<f64>,
+    density: f64,
+    friction: f64,
+    floor_friction: f64,
+) -> Result<(), (String, String)> {
+    if let Some(m) = mass
+        && !(m.is_finite() && m > 0.0)
+    {
+        return Err((
+            format!("{f}.mass"),
+            format!("{m} must be a positive number of kg"),
+        ));
+    }
+    if !(density.is_finite() && density > 0.0) {
+        return Err((
+            format!("{f}.density"),
+            format!("{density} must be > 0 kg/m³"),
+        ));
+    }
+    for (k, v) in [("friction", friction), ("floor_friction", floor_friction)] {
+        if !(v.is_finite() && (0.0..=10.0).contains(&v)) {
+            return Err((format!("{f}.{k}"), format!("{v} must be in 0..=10")));
+        }
+    }
+    Ok(())
 }
 
 /// The geometry of a box spec.
