@@ -33,6 +33,9 @@ pub struct Config {
     /// The daemon: robot endpoint, files, run caps, loop timing (§6.4; validated by the
     /// daemon after the command line is applied).
     pub daemon: crate::daemon::DaemonConfig,
+    /// The simulator (`--transport sim`, `experiments`): physics backend (`physics =
+    /// "kinematic" | "rapier"`, docs/physics.md), IR and camera models. Every key defaulted.
+    pub sim: epuck_sim::SimConfig,
 }
 
 /// A configuration that cannot be read, parsed or validated. One line, naming the file and

@@ -70,6 +70,19 @@ fn bad_files_name_file_and_key() {
     assert!(e.contains("missing.toml"), "{e}");
 }
 
+#[test]
+fn the_sim_section_selects_the_physics_backend() {
+    let c = Config::from_toml_str("[sim]\nphysics = \"rapier\"\n", "x.toml")
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(c.sim.physics, epuck_sim::Physics::Rapier);
+    assert_eq!(Config::default().sim.physics, epuck_sim::Physics::Kinematic);
+    let e = Config::from_toml_str("[sim]\nphysics = \"bullet\"\n", "x.toml")
+        .err()
+        .map(|e| e.to_string())
+        .unwrap_or_default();
+    assert!(e.contains("x.toml") && e.contains("bullet"), "{e}");
+}
+
 mod props {
     use epuckd::config::Config;
     use proptest::prelude::*;

@@ -59,3 +59,25 @@ fn bad_worlds_fail_with_one_line() {
         );
     }
 }
+
+#[test]
+fn render_runs_on_the_rapier_backend_and_rejects_unknown_physics() {
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let out = dir.path().join("pen.png");
+    let run = |physics: &str| {
+        epuckd()
+            .args(["sim", "render", "--world", "pen", "--seconds", "20"])
+            .args(["--px-per-m", "50", "--physics", physics, "--out"])
+            .arg(&out)
+            .output()
+            .unwrap_or_else(|e| panic!("{e}"))
+    };
+    let o = run("rapier");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(stdout.contains("physics=rapier"), "{stdout}");
+    let o = run("bullet");
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("kinematic or rapier"), "{err}");
+}

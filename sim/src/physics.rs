@@ -132,7 +132,7 @@ pub(crate) struct RapierWorld {
     robots: Vec<RigidBodyHandle>,
     statics: Vec<Option<ColliderHandle>>,
     movers: Vec<Mover>,
-    /// rapier steps taken (for the bench's share of stepped substeps).
+    /// rapier steps taken this run.
     pub steps: u64,
 }
 

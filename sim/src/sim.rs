@@ -416,7 +416,8 @@ pub struct Sim {
     /// Indices of the statics that move this run.
     movers: Vec<usize>,
     rapier_scratch: RapierScratch,
-    rapier_substeps: u64,
+    /// Substeps on rapier's solver and in free flight, over the simulator's life.
+    rapier_counts: (u64, u64),
 }
 
 impl Sim {
@@ -473,7 +474,7 @@ impl Sim {
             rapier: None,
             movers: Vec::new(),
             rapier_scratch: (Vec::new(), Vec::new(), Vec::new()),
-            rapier_substeps: 0,
+            rapier_counts: (0, 0),
         };
         sim.reset_run(0);
         sim
@@ -1093,13 +1094,10 @@ impl Sim {
         )
     }
 
-    /// How many substeps this simulator has run on rapier's solver and in free flight (see
-    /// [`crate::physics`]); `(0, 0)` on the kinematic backend.
+    /// How many substeps this simulator has run, over all its runs, on rapier's solver and
+    /// in free flight (see [`crate::physics`]); `(0, 0)` on the kinematic backend.
     pub fn rapier_substeps(&self) -> (u64, u64) {
-        match &self.rapier {
-            Some(rw) => (rw.steps, self.rapier_substeps.saturating_sub(rw.steps)),
-            None => (0, 0),
-        }
+        self.rapier_counts
     }
 
     /// One substep on the rapier backend (see [`crate::physics`]): the wheels' traction,
@@ -1108,7 +1106,6 @@ impl Sim {
         let Some(mut rw) = self.rapier.take() else {
             return;
         };
-        self.rapier_substeps += 1;
         let dt = SUBSTEP_S;
         let grip = self.world.dynamics.wheel_grip * G * dt;
         let ang_grip = grip * AXLE / (BODY_RADIUS * BODY_RADIUS);
@@ -1173,6 +1170,7 @@ impl Sim {
             }
         }
         if free {
+            self.rapier_counts.1 += 1;
             for (i, &ok) in exact.iter().enumerate() {
                 let rb = &mut self.robots[i];
                 let (p0, h) = (rb.p, rb.h);
@@ -1188,6 +1186,7 @@ impl Sim {
                 rb.gap -= moved;
             }
         } else {
+            self.rapier_counts.0 += 1;
             states.clear();
             states.extend(self.robots.iter().map(|r| BodyState {
                 p: r.p,

@@ -104,6 +104,9 @@ pub struct Args {
     /// link in virtual time, instead of calling the simulator directly.
     #[arg(long)]
     pub through_link: bool,
+    /// The simulator's physics backend (overrides `[eval.sim] physics`; docs/physics.md).
+    #[arg(long, value_name = "kinematic|rapier")]
+    pub physics: Option<epuck_sim::Physics>,
     /// No progress bar.
     #[arg(long, short)]
     pub quiet: bool,
@@ -256,6 +259,9 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
         .map_err(|e| anyhow::anyhow!("--world {}: {e}", args.world))?;
     let mut eval = cfg_file.eval.clone();
     eval.ltl.perception.antigens = scheme;
+    if let Some(p) = args.physics {
+        eval.sim.physics = p;
+    }
     let knobs = cfg_file.ga.clone();
     let knobs_runs = knobs.runs;
     let params = GaParams {

@@ -101,6 +101,9 @@ pub struct Args {
     /// Sim only: X simulated seconds per real second.
     #[arg(long, value_name = "X", allow_negative_numbers = true)]
     pub speed: Option<f64>,
+    /// Sim only: the physics backend (overrides `[sim] physics`; docs/physics.md).
+    #[arg(long, value_name = "kinematic|rapier")]
+    pub physics: Option<epuck_sim::Physics>,
 }
 
 /// A fully resolved daemon configuration and where it came from.
@@ -175,6 +178,9 @@ pub fn resolve(args: &Args) -> anyhow::Result<Resolved> {
         Some(p) => read_config_file(p)?,
         None => Config::default(),
     };
+    if let Some(p) = args.physics {
+        cfg.sim.physics = p;
+    }
     let d = &mut cfg.daemon;
     if file.is_none() {
         // No config anywhere: the shipped seeds next to a checkout's config dir.

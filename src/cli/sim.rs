@@ -46,6 +46,9 @@ struct RenderArgs {
     /// Pixels per metre.
     #[arg(long, default_value_t = 300.0)]
     px_per_m: f64,
+    /// The physics backend (docs/physics.md).
+    #[arg(long, default_value = "kinematic", value_name = "kinematic|rapier")]
+    physics: epuck_sim::Physics,
 }
 
 /// Entry point.
@@ -63,7 +66,11 @@ fn render_cmd(a: RenderArgs) -> anyhow::Result<ExitCode> {
         anyhow::bail!("--px-per-m {}: expected 10..=2000", a.px_per_m);
     }
     let world = World::load(&a.world)?;
-    let mut sim = Sim::new(&world, a.seed);
+    let cfg = epuck_sim::SimConfig {
+        physics: a.physics,
+        ..epuck_sim::SimConfig::default()
+    };
+    let mut sim = Sim::with_config(&world, a.seed, cfg);
     sim.reset_run(a.run);
     let mut ctrl = WanderAvoid::new(500);
     let mut rng = ChaCha8Rng::seed_from_u64(a.seed ^ 0x5eed);
@@ -84,8 +91,9 @@ fn render_cmd(a: RenderArgs) -> anyhow::Result<ExitCode> {
     let png = encode_png(&img).context("encoding the PNG")?;
     epuckd::atomic::write(&a.out, &png).with_context(|| format!("{}: writing", a.out.display()))?;
     println!(
-        "world={} run={} end={end:?} sim_time_s={:.1} doors_passed={}/{} collisions_ir={} contacts={} out={}",
+        "world={} physics={} run={} end={end:?} sim_time_s={:.1} doors_passed={}/{} collisions_ir={} contacts={} out={}",
         world.name,
+        a.physics,
         a.run,
         st.sim_time.as_secs_f64(),
         st.doors_passed,

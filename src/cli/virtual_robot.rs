@@ -48,6 +48,9 @@ pub struct Args {
     /// Seed of the world (placement, wanderers, IR noise) and of the fault injection.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// The simulator's physics backend (docs/physics.md).
+    #[arg(long, default_value = "kinematic", value_name = "kinematic|rapier")]
+    pub physics: epuck_sim::Physics,
 }
 
 fn parse_model(s: &str) -> Result<RobotModel, String> {
@@ -131,6 +134,7 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
         let cfg = SimConfig {
             speed_limit: args.robot.speed_limit(),
             record_trajectory: false,
+            physics: args.physics,
             ..SimConfig::default()
         };
         let sim = Sim::with_config(&world, args.seed, cfg);

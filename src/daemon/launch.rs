@@ -219,7 +219,7 @@ pub async fn run(
                 name: d.world.clone(),
                 message: e.to_string(),
             })?;
-            let body = SharedBody::new(Sim::new(&world, d.seed), speed);
+            let body = SharedBody::new(Sim::with_config(&world, d.seed, config.sim), speed);
             let arena = SimArena::new(body.clone(), runs_completed);
             let robot = virtual_robot::shared(VirtualRobot::new(
                 body,

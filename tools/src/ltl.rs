@@ -181,13 +181,16 @@ pub fn seeds_file(
 /// from (base seed, experiment), so every shard evolves the same seeds. The file is saved as
 /// `<out>/seeds-<experiment>.json`.
 pub fn evolve_stl_seeds(
-    _config: &Config,
+    config: &Config,
     base_seed: u64,
     e: Experiment,
     scheme: AntigenScheme,
     out: &Path,
 ) -> anyhow::Result<SeedsSource> {
-    let mut eval = EvalConfig::default();
+    let mut eval = EvalConfig {
+        sim: config.sim,
+        ..EvalConfig::default()
+    };
     eval.ltl.perception.antigens = scheme;
     let seed = seeds_ga_seed(base_seed, e);
     let params = GaParams {
@@ -264,7 +267,11 @@ pub fn run_ltl_trials(
             knobs: GaKnobs::default(),
             max_generations: None,
         };
-        let (run, _) = run_ga(world, EvalConfig::default(), LimitsKind::Table2, params)?;
+        let eval = EvalConfig {
+            sim: cfg.config.sim,
+            ..EvalConfig::default()
+        };
+        let (run, _) = run_ga(world, eval, LimitsKind::Table2, params)?;
         let last = run
             .result
             .history

@@ -187,7 +187,7 @@ impl StlInputs<'_> {
             .worlds
             .get(world)
             .with_context(|| format!("world {world} not loaded"))?;
-        let mut sim = Sim::new(w, layout_seed);
+        let mut sim = Sim::with_config(w, layout_seed, cfg.sim);
         let r = run_stl_trial(&mut controller, &mut sim, &self.cfg.settings);
         Ok(StlRow {
             experiment,

@@ -79,6 +79,10 @@ struct RunArgs {
     /// End a run at 100 collisions (daemon behaviour) instead of the paper's accounting.
     #[arg(long)]
     stop_at_collision_cap: bool,
+    /// The simulator's physics backend for every trial and GA run (overrides the config's
+    /// `[sim] physics`; docs/physics.md).
+    #[arg(long, value_name = "kinematic|rapier")]
+    physics: Option<epuck_sim::Physics>,
     /// Worker threads (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
@@ -120,10 +124,13 @@ fn run_cmd(a: RunArgs) -> anyhow::Result<()> {
         v.sort();
         v
     };
-    let config = match &a.config {
+    let mut config = match &a.config {
         Some(p) => Config::load(p)?,
         None => Config::default(),
     };
+    if let Some(p) = a.physics {
+        config.sim.physics = p;
+    }
     let params = PlanParams {
         base_seed: a.seed,
         experiments: experiments.clone(),
@@ -157,6 +164,9 @@ fn run_cmd(a: RunArgs) -> anyhow::Result<()> {
     }
     if a.stop_at_collision_cap {
         options.push("--stop-at-collision-cap".into());
+    }
+    if let Some(p) = a.physics {
+        options.push(format!("--physics {p}"));
     }
     let cfg = RunConfig {
         params,
