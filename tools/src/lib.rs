@@ -10,6 +10,7 @@
 //! * [`report`] — the markdown report with our tables beside the paper's and the verdicts;
 //! * [`plots`] — box plots and GA convergence plots as PNG.
 
+pub mod crosscheck;
 pub mod ltl;
 pub mod paper;
 pub mod plan;

@@ -5,6 +5,7 @@
 //!                 [--shard K/N] [--seeds FILE] [--seeds-nine FILE] [--threads N] --out DIR
 //! experiments merge DIR... --out DIR
 //! experiments report DIR
+//! experiments crosscheck KINEMATIC_DIR RAPIER_DIR --out FILE
 //! ```
 //!
 //! Drives the library directly (no subprocess per trial); trials run in parallel (rayon) and
@@ -47,6 +48,20 @@ enum Cmd {
     Report {
         /// Output directory of `run` or `merge`.
         dir: PathBuf,
+    },
+    /// Compare two runs that differ only in `--physics` (verdicts, Table 8 means) into a
+    /// Markdown file (docs/experiments/physics-crosscheck.md).
+    Crosscheck {
+        /// Output directory of the `--physics kinematic` run.
+        kinematic: PathBuf,
+        /// Output directory of the `--physics rapier` run.
+        rapier: PathBuf,
+        /// The commands that made them, quoted in the file.
+        #[arg(long)]
+        how: Option<String>,
+        /// Markdown file to write.
+        #[arg(long)]
+        out: PathBuf,
     },
 }
 
@@ -207,6 +222,26 @@ fn main() -> anyhow::Result<()> {
             let ds = run::load_dataset(&dir)?;
             run::write_report(&ds, &dir)?;
             println!("report={}", dir.join(run::files::REPORT).display());
+            Ok(())
+        }
+        Cmd::Crosscheck {
+            kinematic,
+            rapier,
+            how,
+            out,
+        } => {
+            let kin = run::load_dataset(&kinematic)?;
+            let rap = run::load_dataset(&rapier)?;
+            let how = how.unwrap_or_else(|| {
+                format!(
+                    "experiments run … --physics kinematic --out {}\nexperiments run … --physics rapier --out {}",
+                    kinematic.display(),
+                    rapier.display()
+                )
+            });
+            let text = epuck_tools::crosscheck::render(&kin, &rap, &how);
+            epuck_tools::record::write_atomic(&out, text.as_bytes())?;
+            println!("crosscheck={}", out.display());
             Ok(())
         }
     }
