@@ -27,6 +27,7 @@
 //!   [`Sim::reset_run`], [`Sim::supervisor`] ([`SupervisorStatus`]), [`Sim::trajectory`].
 //! * [`SimConfig`]: speed limit (1000 / 1100), [`SpeedUnit`] (steps/s or the paper's Webots
 //!   0.00683 rad/s), [`IrTable`] (old default / new), IR noise, multi-ray aperture, camera.
+//!   [`Physics`] backend (kinematic default, rapier).
 //! * [`controller::WanderAvoid`] and [`controller::drive`]: a tiny built-in controller.
 //! * [`render::render`]: a PNG picture of the world with the run's trajectory.
 //!
@@ -49,7 +50,7 @@
 //! the direct path and the through-link path see the same world.
 //! Same binary + same seed → bit-identical trajectory.
 //!
-//! # Physics: why kinematic with exact push-out and closed-form rays
+//! # Physics: why kinematic with exact push-out and closed-form rays (the default)
 //!
 //! rust-stack.md §3 measured four designs on this machine: rapier2d's full rigid-body step
 //! reaches about 8,500–12,400× real time (its pipeline has a fixed ~5 µs cost per step, and
@@ -77,8 +78,11 @@
 //!   hit. In a flat world every image row is the same scan line, so a 15×3 image costs 15 rays;
 //!   rows differ only in floor / object height / sky. Long walls are cut into 0.5 m pieces so
 //!   the culling stays tight.
-//! * **rapier2d** is not used: nothing here needs a solver (robots block, they do not shove),
-//!   and its fixed per-step cost alone would cap the sim near 10,000×.
+//! * **rapier2d** is the optional second backend ([`physics`], `SimConfig::physics =
+//!   Physics::Rapier`): robots shove each other and movable objects (the pen's ball), wheels
+//!   slip. The sensors and the supervisor run the same code over its poses. It skips the
+//!   solver in substeps where nothing can touch (exact), which keeps it near 100,000× in
+//!   `world1`; stepping the solver every substep would cap it near 10,000×.
 //!
 //! Measured (`cargo run --release -p epuck-tools --bin bench -- sim`: one e-puck in `world1`,
 //! IR every 192 ms, the 15×3 camera whenever no obstacle is near, one thread): 148,000–170,000×
