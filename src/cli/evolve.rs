@@ -105,6 +105,9 @@ pub struct Args {
     /// link in virtual time, instead of calling the simulator directly.
     #[arg(long)]
     pub through_link: bool,
+    /// The simulator's physics backend (overrides `[eval.sim] physics`; docs/physics.md).
+    #[arg(long, value_name = "kinematic|rapier")]
+    pub physics: Option<epuck_sim::Physics>,
     /// No progress bar.
     #[arg(long, short)]
     pub quiet: bool,
@@ -301,6 +304,9 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
     check_ltl_world(&args.world, &world)?;
     let mut eval = cfg_file.eval.clone();
     eval.ltl.perception.antigens = scheme;
+    if let Some(p) = args.physics {
+        eval.sim.physics = p;
+    }
     let knobs = cfg_file.ga.clone();
     let knobs_runs = knobs.runs;
     let params = GaParams {

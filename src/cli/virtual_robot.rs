@@ -51,6 +51,9 @@ pub struct Args {
     /// Fault: a camera that only gives greyscale, whatever the PC asks for (serial only).
     #[arg(long)]
     pub grey_camera: bool,
+    /// The simulator's physics backend (docs/physics.md).
+    #[arg(long, default_value = "kinematic", value_name = "kinematic|rapier")]
+    pub physics: epuck_sim::Physics,
 }
 
 fn parse_model(s: &str) -> Result<RobotModel, String> {
@@ -134,6 +137,7 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
         let cfg = SimConfig {
             speed_limit: args.robot.speed_limit(),
             record_trajectory: false,
+            physics: args.physics,
             ..SimConfig::default()
         };
         let sim = Sim::with_config(&world, args.seed, cfg);

@@ -5,6 +5,7 @@
 //!                 [--shard K/N] [--seeds FILE] [--seeds-nine FILE] [--threads N] --out DIR
 //! experiments merge DIR... --out DIR
 //! experiments report DIR
+//! experiments crosscheck KINEMATIC_DIR RAPIER_DIR --out FILE
 //! ```
 //!
 //! Drives the library directly (no subprocess per trial); trials run in parallel (rayon) and
@@ -48,6 +49,20 @@ enum Cmd {
         /// Output directory of `run` or `merge`.
         dir: PathBuf,
     },
+    /// Compare two runs that differ only in `--physics` (verdicts, Table 8 means) into a
+    /// Markdown file (docs/experiments/physics-crosscheck.md).
+    Crosscheck {
+        /// Output directory of the `--physics kinematic` run.
+        kinematic: PathBuf,
+        /// Output directory of the `--physics rapier` run.
+        rapier: PathBuf,
+        /// The commands that made them, quoted in the file.
+        #[arg(long)]
+        how: Option<String>,
+        /// Markdown file to write.
+        #[arg(long)]
+        out: PathBuf,
+    },
 }
 
 #[derive(Parser)]
@@ -79,6 +94,10 @@ struct RunArgs {
     /// End a run at 100 collisions (daemon behaviour) instead of the paper's accounting.
     #[arg(long)]
     stop_at_collision_cap: bool,
+    /// The simulator's physics backend for every trial and GA run (overrides the config's
+    /// `[sim] physics`; docs/physics.md).
+    #[arg(long, value_name = "kinematic|rapier")]
+    physics: Option<epuck_sim::Physics>,
     /// Worker threads (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
@@ -146,10 +165,13 @@ fn run_cmd(a: RunArgs) -> anyhow::Result<()> {
         v.sort();
         v
     };
-    let config = match &a.config {
+    let mut config = match &a.config {
         Some(p) => Config::load(p)?,
         None => Config::default(),
     };
+    if let Some(p) = a.physics {
+        config.sim.physics = p;
+    }
     let params = PlanParams {
         base_seed: a.seed,
         experiments: experiments.clone(),
@@ -183,6 +205,9 @@ fn run_cmd(a: RunArgs) -> anyhow::Result<()> {
     }
     if a.stop_at_collision_cap {
         options.push("--stop-at-collision-cap".into());
+    }
+    if let Some(p) = a.physics {
+        options.push(format!("--physics {p}"));
     }
     let cfg = RunConfig {
         params,
@@ -223,6 +248,26 @@ fn main() -> anyhow::Result<()> {
             let ds = run::load_dataset(&dir)?;
             run::write_report(&ds, &dir)?;
             println!("report={}", dir.join(run::files::REPORT).display());
+            Ok(())
+        }
+        Cmd::Crosscheck {
+            kinematic,
+            rapier,
+            how,
+            out,
+        } => {
+            let kin = run::load_dataset(&kinematic)?;
+            let rap = run::load_dataset(&rapier)?;
+            let how = how.unwrap_or_else(|| {
+                format!(
+                    "experiments run … --physics kinematic --out {}\nexperiments run … --physics rapier --out {}",
+                    kinematic.display(),
+                    rapier.display()
+                )
+            });
+            let text = epuck_tools::crosscheck::render(&kin, &rap, &how);
+            epuck_tools::record::write_atomic(&out, text.as_bytes())?;
+            println!("crosscheck={}", out.display());
             Ok(())
         }
     }
