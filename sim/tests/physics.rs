@@ -287,3 +287,61 @@ b = [5.0, 5.0]
     // Free flight with grip is the kinematic arc itself.
     assert_eq!(poses[0], poses[1]);
 }
+
+/// A door closes behind the robot and then blocks it on the rapier backend too: driving
+/// back into it, the robot stays in the second room.
+#[test]
+fn a_closed_door_is_a_collider_on_rapier() {
+    let w = world(
+        r#"
+name = "door"
+[robot]
+at = [0.8, 0.5]
+heading_deg = 0.0
+[[rooms]]
+min = [0, 0]
+max = [1, 1]
+[[rooms]]
+min = [1, 0]
+max = [2, 1]
+[[walls]]
+a = [0, 0]
+b = [2, 0]
+[[walls]]
+a = [2, 0]
+b = [2, 1]
+[[walls]]
+a = [2, 1]
+b = [0, 1]
+[[walls]]
+a = [0, 1]
+b = [0, 0]
+[[walls]]
+a = [1, 0]
+b = [1, 0.4]
+[[walls]]
+a = [1, 0.6]
+b = [1, 1]
+[[doors]]
+a = [1, 0.4]
+b = [1, 0.6]
+from = 0
+to = 1
+"#,
+    );
+    let mut sim = Sim::with_config(&w, 1, cfg(Physics::Rapier));
+    sim.set_wheel_speeds(800, 800);
+    sim.advance(Duration::from_secs(4));
+    assert!(sim.door_closed(0), "{:?}", sim.supervisor());
+    sim.set_wheel_speeds(-1000, -1000);
+    let mut min_x = f64::INFINITY;
+    for _ in 0..(5 * 125) {
+        sim.advance(SUBSTEP);
+        min_x = min_x.min(sim.pose().x);
+    }
+    assert!(
+        min_x > 1.0 + BODY_RADIUS - 2e-3,
+        "the robot went back through the closed door: x = {min_x}"
+    );
+    assert_eq!(sim.supervisor().room, Some(1));
+}
