@@ -26,6 +26,7 @@ fn settings(runs: u32, state_path: Option<PathBuf>) -> LoopSettings {
         runs: Some(runs),
         backoff_min: Duration::from_millis(250),
         backoff_max: Duration::from_secs(8),
+        reconnect_attempts: 0,
         system: SystemKind::Sie,
         state_path,
         record_timing: false,

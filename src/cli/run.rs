@@ -297,10 +297,16 @@ async fn epuckd_run(
         wheel_origin,
         ..LaunchOptions::default()
     };
-    // Library errors carry their cause in one line already: print them as they are.
-    launch::spawn(config, rx, opts)
+    // Library errors carry their cause in one line already: print them as they are, and
+    // exit with the status that says what kind of failure it was (docs/safety.md).
+    match launch::spawn(config, rx, opts)
         .await
         .context("the daemon task")?
-        .map_err(|e| anyhow!("{e}"))?;
-    Ok(ExitCode::SUCCESS)
+    {
+        Ok(_) => Ok(ExitCode::SUCCESS),
+        Err(e) => {
+            eprintln!("epuckd: error: {e}");
+            Ok(ExitCode::from(e.exit_code()))
+        }
+    }
 }

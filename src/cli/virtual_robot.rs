@@ -183,8 +183,6 @@ async fn run<B: Body + Send>(
         _ = tokio::signal::ctrl_c() => Ok(()),
         _ = term.recv() => Ok(()),
     };
-    if let Listen::Pty(path) = &listen {
-        let _ = std::fs::remove_file(path);
-    }
+    // The pty guard (dropped with `served`) removed its link, and only if it was still ours.
     r.map(|()| ExitCode::SUCCESS)
 }

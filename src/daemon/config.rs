@@ -177,6 +177,10 @@ pub struct DaemonConfig {
     /// TCP port when `host` has none (e-puck2 WiFi: 1000).
     #[serde(default = "default_tcp_port")]
     pub tcp_port: u16,
+    /// Failed reconnect attempts (each after its backoff) before the daemon gives up with
+    /// exit status 2; 0 = never give up (a robot that is switched off is waited for).
+    #[serde(default)]
+    pub reconnect_attempts: u32,
 }
 
 impl Default for DaemonConfig {
@@ -204,6 +208,7 @@ impl Default for DaemonConfig {
             reconnect_backoff_min_ms: default_backoff_min_ms(),
             reconnect_backoff_max_ms: default_backoff_max_ms(),
             tcp_port: default_tcp_port(),
+            reconnect_attempts: 0,
         }
     }
 }
@@ -282,6 +287,21 @@ impl DaemonConfig {
                 let has_port = h
                     .rsplit_once(':')
                     .is_some_and(|(_, p)| !p.is_empty() && p.bytes().all(|b| b.is_ascii_digit()));
+                if has_port {
+                    let (name, port) = h.rsplit_once(':').unwrap_or_default();
+                    if name.is_empty() {
+                        return Err(invalid(
+                            "host",
+                            format!("{h:?}: no host name before the port"),
+                        ));
+                    }
+                    if !port.parse::<u16>().is_ok_and(|p| p > 0) {
+                        return Err(invalid(
+                            "host",
+                            format!("{h:?}: port {port} is outside 1..=65535"),
+                        ));
+                    }
+                }
                 Ok(Endpoint::Tcp(if has_port {
                     h.clone()
                 } else {
@@ -342,6 +362,16 @@ impl DaemonConfig {
             ));
         }
         self.pace()?;
+        if let (Endpoint::Tcp(_), Some(RobotModel::Epuck1)) = (&endpoint, self.robot) {
+            return Err(invalid(
+                "robot",
+                "the e-puck1 has no WiFi: --host needs --robot epuck2 (an e-puck1 is reached \
+                 over Bluetooth with --port /dev/rfcommN)",
+            ));
+        }
+        if self.tcp_port == 0 {
+            return Err(invalid("tcp_port", "0 is outside 1..=65535"));
+        }
         if !(10..=10_000).contains(&self.period_ms) {
             return Err(invalid(
                 "period_ms",

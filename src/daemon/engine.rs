@@ -84,6 +84,9 @@ pub struct LoopSettings {
     pub backoff_min: Duration,
     /// Longest reconnect delay.
     pub backoff_max: Duration,
+    /// Failed reconnect attempts after which the daemon gives up (exit status 2); 0 =
+    /// never give up (a robot that is switched off is waited for).
+    pub reconnect_attempts: u32,
     /// The system, recorded in the state file.
     pub system: SystemKind,
     /// Where the learned state is saved after each run and on exit.
@@ -143,8 +146,11 @@ pub struct Report {
     pub totals: Totals,
     /// Link faults in this process.
     pub link_faults: u32,
-    /// Missed deadlines in this process.
+    /// 192 ms ticks without a completed cycle in this process: late wake-ups, failed
+    /// cycles and every tick while the link was being recovered.
     pub missed_ticks: u64,
+    /// Time the link was down in this process (failed cycle → link back).
+    pub link_down: Duration,
     /// Per-cycle timing, when [`LoopSettings::record_timing`] is set.
     pub timing: Vec<CycleTiming>,
 }
@@ -155,6 +161,28 @@ pub enum DaemonError {
     /// The state file could not be saved on exit.
     #[error(transparent)]
     State(#[from] StateError),
+    /// A link fault no retry can cure (wrong robot for the protocol, ...): exit status 1.
+    #[error("{0}")]
+    LinkPermanent(String),
+    /// The reconnect budget is spent: exit status 2.
+    #[error("gave up on the link after {attempts} failed reconnect attempts: {last}")]
+    LinkGaveUp {
+        /// Failed attempts.
+        attempts: u32,
+        /// The last failure.
+        last: String,
+    },
+}
+
+impl DaemonError {
+    /// The process exit status for this error: 1 for a configuration problem, 2 when the
+    /// link gave up.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            DaemonError::LinkGaveUp { .. } => 2,
+            DaemonError::State(_) | DaemonError::LinkPermanent(_) => 1,
+        }
+    }
 }
 
 enum Phase {
@@ -165,34 +193,82 @@ enum Phase {
     },
 }
 
-struct Shutdown;
+/// Why the loop stops before its runs are done.
+enum Stop {
+    /// SIGTERM / SIGINT (or the control channel closed).
+    Shutdown,
+    /// The link cannot be had (permanent fault or spent budget).
+    Link(DaemonError),
+}
+
+/// Run `fut` (an exchange, a reconnect), petting the watchdog, until it completes or a
+/// shutdown request arrives: a shutdown cuts it at once (the session's final stop is safe
+/// in any state). A next-run request is remembered in `deferred` for after the cycle.
+async fn until_shutdown<T>(
+    fut: impl std::future::Future<Output = T>,
+    control: &mut mpsc::UnboundedReceiver<Control>,
+    deferred: &mut bool,
+    notifier: &Notifier,
+    watchdog: &mut tokio::time::Interval,
+) -> Result<T, Stop> {
+    tokio::pin!(fut);
+    loop {
+        tokio::select! {
+            biased;
+            c = control.recv() => match c {
+                Some(Control::NextRun) => *deferred = true,
+                Some(Control::Shutdown) | None => return Err(Stop::Shutdown),
+            },
+            r = &mut fut => return Ok(r),
+            _ = watchdog.tick() => notifier.watchdog(),
+        }
+    }
+}
 
 /// Open the link, retrying with exponential backoff (the robot may be switched off, the
-/// Bluetooth device not bound yet) until it answers. `None` when a shutdown request arrives
-/// first. The watchdog is petted while waiting.
+/// Bluetooth device not bound yet) until it answers. `Ok(None)` when a shutdown request
+/// arrives first (also in the middle of an attempt); `Err` for a permanent fault or when
+/// [`LoopSettings::reconnect_attempts`] failed attempts are spent. The watchdog is petted
+/// while waiting.
 pub async fn connect<R, F, Fut>(
     mut open: F,
     settings: &LoopSettings,
     control: &mut mpsc::UnboundedReceiver<Control>,
     notifier: &Notifier,
-) -> Option<R>
+) -> Result<Option<R>, DaemonError>
 where
     F: FnMut() -> Fut,
     Fut: std::future::Future<Output = Result<R, LinkFault>>,
 {
     let mut delay = settings.backoff_min;
+    let mut failures = 0u32;
     loop {
-        let attempt = tokio::select! {
-            biased;
-            c = control.recv() => match c {
-                Some(Control::NextRun) => continue,
-                Some(Control::Shutdown) | None => return None,
-            },
-            r = open() => r,
+        let attempt = {
+            let fut = open();
+            tokio::pin!(fut);
+            loop {
+                tokio::select! {
+                    biased;
+                    c = control.recv() => match c {
+                        Some(Control::NextRun) => {}
+                        Some(Control::Shutdown) | None => return Ok(None),
+                    },
+                    r = &mut fut => break r,
+                    () = tokio::time::sleep(Duration::from_secs(1)) => notifier.watchdog(),
+                }
+            }
         };
         match attempt {
-            Ok(io) => return Some(io),
+            Ok(io) => return Ok(Some(io)),
+            Err(e) if e.permanent => return Err(DaemonError::LinkPermanent(e.message)),
             Err(e) => {
+                failures += 1;
+                if settings.reconnect_attempts != 0 && failures >= settings.reconnect_attempts {
+                    return Err(DaemonError::LinkGaveUp {
+                        attempts: failures,
+                        last: e.message,
+                    });
+                }
                 tracing::warn!("cannot reach the robot: {e}; next try in {delay:?}");
                 notifier.status(&format!("cannot reach the robot: {e}"));
             }
@@ -204,7 +280,7 @@ where
                 biased;
                 c = control.recv() => match c {
                     Some(Control::NextRun) => {}
-                    Some(Control::Shutdown) | None => return None,
+                    Some(Control::Shutdown) | None => return Ok(None),
                 },
                 () = tokio::time::sleep(nap) => {}
             }
@@ -364,47 +440,32 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
         Ok(outcome)
     }
 
-    /// [`Self::cycle`], with the watchdog petted while an exchange waits on its deadlines
-    /// (`watchdog` is one long-lived interval, so that a cycle registers no timer of its own).
-    /// Signals wait in the channel until the cycle is complete: an exchange is never cut in
-    /// half.
-    async fn cycle_with_watchdog(
-        &mut self,
-        tracker: &mut RunTracker,
-        tick: Instant,
-        run_start: Instant,
-        watchdog: &mut tokio::time::Interval,
-    ) -> Result<Option<Outcome>, LinkFault> {
-        let wd = self.notifier.clone();
-        let cycle = self.cycle(tracker, tick, run_start);
-        tokio::pin!(cycle);
-        loop {
-            tokio::select! {
-                biased;
-                r = &mut cycle => return r,
-                _ = watchdog.tick() => wd.watchdog(),
-            }
-        }
-    }
-
     /// Reconnect with exponential backoff until the link is back, petting the watchdog and
-    /// honouring a shutdown request meanwhile.
+    /// honouring a shutdown request at once (also in the middle of an attempt). A permanent
+    /// fault, or [`LoopSettings::reconnect_attempts`] failed attempts, end the loop.
+    /// Returns how long the link was down.
     async fn recover(
         &mut self,
         fault: LinkFault,
         control: &mut mpsc::UnboundedReceiver<Control>,
-    ) -> Result<(), Shutdown> {
+    ) -> Result<Duration, Stop> {
+        let t0 = Instant::now();
         self.report.link_faults += 1;
+        if fault.permanent {
+            tracing::error!("link fault: {fault}");
+            return Err(Stop::Link(DaemonError::LinkPermanent(fault.message)));
+        }
         if fault.recovered {
             tracing::warn!(
                 "link fault: {fault}; the link recovered, the same network state continues"
             );
-            return Ok(());
+            return Ok(Duration::ZERO);
         }
         tracing::warn!("link fault: {fault}; reconnecting");
         self.notifier
             .status(&format!("link fault: {fault}; reconnecting"));
         let mut delay = self.settings.backoff_min;
+        let mut failures = 0u32;
         loop {
             let attempt = {
                 let reconnect = self.io.reconnect();
@@ -416,7 +477,7 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
                             Some(Control::NextRun) => {
                                 tracing::info!("next-run request ignored while the link is down");
                             }
-                            Some(Control::Shutdown) | None => return Err(Shutdown),
+                            Some(Control::Shutdown) | None => return Err(Stop::Shutdown),
                         },
                         r = &mut reconnect => break r,
                         () = tokio::time::sleep(Duration::from_secs(1)) => self.notifier.watchdog(),
@@ -427,9 +488,24 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
                 Ok(()) => {
                     tracing::info!("link re-established; the same network state continues");
                     self.notifier.status("running");
-                    return Ok(());
+                    return Ok(t0.elapsed());
                 }
-                Err(e) => tracing::warn!("reconnect failed: {e}; next try in {delay:?}"),
+                Err(e) if e.permanent => {
+                    tracing::error!("reconnect failed: {e}");
+                    return Err(Stop::Link(DaemonError::LinkPermanent(e.message)));
+                }
+                Err(e) => {
+                    failures += 1;
+                    if self.settings.reconnect_attempts != 0
+                        && failures >= self.settings.reconnect_attempts
+                    {
+                        return Err(Stop::Link(DaemonError::LinkGaveUp {
+                            attempts: failures,
+                            last: e.message,
+                        }));
+                    }
+                    tracing::warn!("reconnect failed: {e}; next try in {delay:?}");
+                }
             }
             let deadline = Instant::now() + delay;
             while Instant::now() < deadline {
@@ -440,7 +516,7 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
                         Some(Control::NextRun) => {
                             tracing::info!("next-run request ignored while the link is down");
                         }
-                        Some(Control::Shutdown) | None => return Err(Shutdown),
+                        Some(Control::Shutdown) | None => return Err(Stop::Shutdown),
                     },
                     () = tokio::time::sleep(nap) => {}
                 }
@@ -454,11 +530,26 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
     async fn stop_robot(
         &mut self,
         control: &mut mpsc::UnboundedReceiver<Control>,
-    ) -> Result<(), Shutdown> {
-        while let Err(fault) = self.io.actuate(WheelCommand::STOP).await {
-            self.recover(fault, control).await?;
+        deferred: &mut bool,
+        watchdog: &mut tokio::time::Interval,
+    ) -> Result<(), Stop> {
+        loop {
+            let wd = self.notifier.clone();
+            let r = until_shutdown(
+                self.io.actuate(WheelCommand::STOP),
+                control,
+                deferred,
+                &wd,
+                watchdog,
+            )
+            .await?;
+            match r {
+                Ok(()) => return Ok(()),
+                Err(fault) => {
+                    self.recover(fault, control).await?;
+                }
+            }
         }
-        Ok(())
     }
 
     fn finish_run(&mut self, tracker: &RunTracker, outcome: Outcome) {
@@ -523,32 +614,46 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
         });
         let (mut tracker, mut run_start) = self.start_run();
         let mut phase = Phase::Running;
+        // A next-run request that arrived during a cycle, handled after it.
+        let mut deferred = false;
+        let mut ended: Option<DaemonError> = None;
         self.notifier.ready("running");
 
         'main: loop {
-            let tick = tokio::select! {
-                biased;
-                c = control.recv() => match c {
-                    Some(Control::NextRun) => {
-                        if let Phase::Running = phase {
-                            tracing::info!("next-run request: run {} interrupted", tracker.run());
-                            if self.stop_robot(control).await.is_err() {
-                                break 'main;
+            let event = if std::mem::take(&mut deferred) {
+                Err(Control::NextRun)
+            } else {
+                tokio::select! {
+                    biased;
+                    c = control.recv() => Err(c.unwrap_or(Control::Shutdown)),
+                    t = interval.tick() => Ok(t),
+                }
+            };
+            let tick = match event {
+                Err(Control::NextRun) => {
+                    if let Phase::Running = phase {
+                        tracing::info!("next-run request: run {} interrupted", tracker.run());
+                        if let Err(stop) =
+                            self.stop_robot(control, &mut deferred, &mut watchdog).await
+                        {
+                            if let Stop::Link(e) = stop {
+                                ended = Some(e);
                             }
-                            self.finish_run(&tracker, Outcome::Interrupted);
-                            self.next_run = tracker.run() + 1;
-                            if let RunStarts::Automatic(arena) = &mut self.starts {
-                                arena.next_run();
-                            }
+                            break 'main;
                         }
-                        (tracker, run_start) = self.start_run();
-                        phase = Phase::Running;
-                        interval.reset_at(next_start());
-                        continue 'main;
+                        self.finish_run(&tracker, Outcome::Interrupted);
+                        self.next_run = tracker.run() + 1;
+                        if let RunStarts::Automatic(arena) = &mut self.starts {
+                            arena.next_run();
+                        }
                     }
-                    Some(Control::Shutdown) | None => break 'main,
-                },
-                t = interval.tick() => t,
+                    (tracker, run_start) = self.start_run();
+                    phase = Phase::Running;
+                    interval.reset_at(next_start());
+                    continue 'main;
+                }
+                Err(Control::Shutdown) => break 'main,
+                Ok(t) => t,
             };
             let woke = Instant::now();
             let late = woke.saturating_duration_since(tick);
@@ -563,51 +668,65 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
             }
             self.notifier.watchdog();
 
-            match phase {
-                Phase::Running => match self
-                    .cycle_with_watchdog(&mut tracker, tick, run_start, &mut watchdog)
-                    .await
-                {
-                    Ok(None) if self.settings.record_timing => {
-                        self.report.timing.push(CycleTiming {
-                            woke,
-                            late,
-                            busy: woke.elapsed(),
-                        });
-                    }
-                    Ok(None) => {}
-                    Ok(Some(outcome)) => {
-                        // The stop test fired or a cap was reached: the robot stands still.
-                        if self.stop_robot(control).await.is_err() {
-                            break 'main;
-                        }
-                        self.finish_run(&tracker, outcome);
-                        if self.runs_done() {
-                            phase = Phase::Waiting { out_since: None };
-                            break 'main;
-                        }
-                        match &mut self.starts {
-                            RunStarts::Automatic(arena) => {
-                                arena.next_run();
-                                (tracker, run_start) = self.start_run();
+            let fault = match phase {
+                Phase::Running => {
+                    let wd = self.notifier.clone();
+                    let r = until_shutdown(
+                        self.cycle(&mut tracker, tick, run_start),
+                        control,
+                        &mut deferred,
+                        &wd,
+                        &mut watchdog,
+                    )
+                    .await;
+                    match r {
+                        Err(_) => break 'main,
+                        Ok(Ok(None)) => {
+                            if self.settings.record_timing {
+                                self.report.timing.push(CycleTiming {
+                                    woke,
+                                    late,
+                                    busy: woke.elapsed(),
+                                });
                             }
-                            RunStarts::Manual { .. } => {
-                                tracing::info!(
-                                    "waiting for the next run: put the robot back and send SIGUSR1"
-                                );
-                                self.notifier.status("waiting for SIGUSR1 (next run)");
+                            None
+                        }
+                        Ok(Ok(Some(outcome))) => {
+                            // The stop test fired or a cap was reached: the robot stands still.
+                            if let Err(stop) =
+                                self.stop_robot(control, &mut deferred, &mut watchdog).await
+                            {
+                                if let Stop::Link(e) = stop {
+                                    ended = Some(e);
+                                }
+                                break 'main;
+                            }
+                            self.finish_run(&tracker, outcome);
+                            if self.runs_done() {
                                 phase = Phase::Waiting { out_since: None };
+                                break 'main;
                             }
+                            match &mut self.starts {
+                                RunStarts::Automatic(arena) => {
+                                    arena.next_run();
+                                    (tracker, run_start) = self.start_run();
+                                }
+                                RunStarts::Manual { .. } => {
+                                    tracing::info!(
+                                        "waiting for the next run: put the robot back and send SIGUSR1"
+                                    );
+                                    self.notifier.status("waiting for SIGUSR1 (next run)");
+                                    phase = Phase::Waiting { out_since: None };
+                                }
+                            }
+                            None
+                        }
+                        Ok(Err(fault)) => {
+                            tracker.add_link_fault();
+                            Some(fault)
                         }
                     }
-                    Err(fault) => {
-                        tracker.add_link_fault();
-                        if self.recover(fault, control).await.is_err() {
-                            break 'main;
-                        }
-                        interval.reset_at(next_start());
-                    }
-                },
+                }
                 Phase::Waiting { ref mut out_since } => {
                     let RunStarts::Manual {
                         out_of_view: Some(limit),
@@ -615,8 +734,18 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
                     else {
                         continue;
                     };
-                    match self.io.sense(SensorRequest::PROXIMITY_CAMERA).await {
-                        Ok(frame) => {
+                    let wd = self.notifier.clone();
+                    let r = until_shutdown(
+                        self.io.sense(SensorRequest::PROXIMITY_CAMERA),
+                        control,
+                        &mut deferred,
+                        &wd,
+                        &mut watchdog,
+                    )
+                    .await;
+                    match r {
+                        Err(_) => break 'main,
+                        Ok(Ok(frame)) => {
                             if frame.image.is_some() && self.pilot.target_in_view(&frame) {
                                 *out_since = None;
                             } else {
@@ -628,13 +757,29 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
                                     phase = Phase::Running;
                                 }
                             }
+                            None
                         }
-                        Err(fault) => {
-                            if self.recover(fault, control).await.is_err() {
-                                break 'main;
-                            }
-                            interval.reset_at(next_start());
-                        }
+                        Ok(Err(fault)) => Some(fault),
+                    }
+                }
+            };
+            if let Some(fault) = fault {
+                // This tick had no completed cycle; neither has any tick until the link is
+                // back (the grid restarts then).
+                let down_from = tick.min(woke);
+                let r = self.recover(fault, control).await;
+                let down = down_from.elapsed();
+                let missed = 1 + (down.as_nanos() / tick_len.as_nanos()) as u64;
+                tracker.add_missed_ticks(missed);
+                self.report.missed_ticks += missed;
+                tracker.add_link_down(down);
+                self.report.link_down += down;
+                match r {
+                    Ok(_) => interval.reset_at(next_start()),
+                    Err(Stop::Shutdown) => break 'main,
+                    Err(Stop::Link(e)) => {
+                        ended = Some(e);
+                        break 'main;
                     }
                 }
             }
@@ -656,6 +801,12 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
         }
         let total = self.totals.to_string();
         self.say(&total);
+        if let Some(e) = ended {
+            if let Err(s) = saved {
+                tracing::error!("saving the learned state: {s}");
+            }
+            return Err(e);
+        }
         saved?;
         self.report.totals = self.totals.clone();
         Ok(std::mem::take(&mut self.report))
@@ -797,6 +948,7 @@ mod tests {
             runs,
             backoff_min: Duration::from_millis(250),
             backoff_max: Duration::from_secs(8),
+            reconnect_attempts: 0,
             system: SystemKind::Sie,
             state_path,
             record_timing: false,
@@ -894,8 +1046,10 @@ mod tests {
         assert_eq!(report.totals.runs, 0);
         let log = log.lock().unwrap();
         assert_eq!(log.last(), Some(&Wire::Close));
-        // Cycles at 0, 192, ... 9984 ms: 53 of them.
-        assert_eq!(report.summaries[0].cycles, 53);
+        // Cycles at 0, 192, ... 9792 ms complete: 52 of them; the one started at 9984 ms
+        // is still in its camera exchange at 10 s and is cut by the shutdown (the final
+        // stop is safe in any state of the link).
+        assert_eq!(report.summaries[0].cycles, 52);
         assert_eq!(report.missed_ticks, 0);
     }
 
@@ -1019,7 +1173,7 @@ mod tests {
             &Notifier::disabled(),
         )
         .await;
-        assert!(io.is_some());
+        assert!(io.unwrap().is_some());
         assert_eq!(tries, 4);
         // 250 + 500 + 1000 ms of backoff.
         assert_eq!(t0.elapsed(), Duration::from_millis(1750));
@@ -1032,7 +1186,7 @@ mod tests {
             &Notifier::disabled(),
         )
         .await;
-        assert!(none.is_none());
+        assert!(none.unwrap().is_none());
     }
 
     #[tokio::test(start_paused = true)]

@@ -13,6 +13,9 @@ pub struct LinkFault {
     /// The link has already recovered by itself (resync or reconnect, stop sent first):
     /// the loop only counts the fault and carries on.
     pub recovered: bool,
+    /// No retry can cure it (wrong robot for the protocol, bad configuration): the daemon
+    /// stops the robot if it can and exits with status 1.
+    pub permanent: bool,
 }
 
 impl LinkFault {
@@ -21,6 +24,16 @@ impl LinkFault {
         LinkFault {
             message: message.into(),
             recovered: false,
+            permanent: false,
+        }
+    }
+
+    /// A fault no retry can cure.
+    pub fn permanent(message: impl Into<String>) -> Self {
+        LinkFault {
+            message: message.into(),
+            recovered: false,
+            permanent: true,
         }
     }
 
@@ -29,13 +42,15 @@ impl LinkFault {
         LinkFault {
             message: message.into(),
             recovered: true,
+            permanent: false,
         }
     }
 }
 
 /// The robot end of the loop: one exchange per request, reconnect after a fault.
 ///
-/// Every fault is treated as transient: the loop reconnects with backoff and carries on.
+/// A fault is transient unless [`LinkFault::permanent`] says otherwise: the loop reconnects
+/// with backoff and carries on.
 #[allow(async_fn_in_trait)]
 pub trait RobotIo {
     /// One round trip: read what `req` asks for.

@@ -106,12 +106,32 @@ pub enum LaunchError {
         /// What is wrong.
         message: String,
     },
-    /// The link could not be set up (a permanent problem, e.g. the sim loopback failing).
+    /// The link could not be set up (a permanent problem: a missing or non-tty device, an
+    /// unresolvable host, the sim loopback failing).
     #[error("link: {0}")]
     Link(String),
+    /// A file the daemon must write later (state, telemetry) is not writable now.
+    #[error("{path}: not writable: {source}")]
+    NotWritable {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
     /// The loop ended with an error.
     #[error(transparent)]
     Daemon(#[from] DaemonError),
+}
+
+impl LaunchError {
+    /// The process exit status (README "Exit status"): 2 when the link gave up after its
+    /// retry budget, 1 for everything else (configuration, files, wrong robot).
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            LaunchError::Daemon(e) => e.exit_code(),
+            _ => 1,
+        }
+    }
 }
 
 /// How the daemon ended.
@@ -152,6 +172,7 @@ pub fn loop_settings(
         runs: d.runs,
         backoff_min: Duration::from_millis(d.reconnect_backoff_min_ms),
         backoff_max: Duration::from_millis(d.reconnect_backoff_max_ms),
+        reconnect_attempts: d.reconnect_attempts,
         system: d.system,
         state_path: d.state.clone(),
         record_timing,
@@ -193,6 +214,37 @@ pub async fn run(
                 path: path.clone(),
                 message,
             })?;
+    }
+    if let Some(p) = &d.state {
+        crate::atomic::check_writable(p).map_err(|source| LaunchError::NotWritable {
+            path: p.clone(),
+            source,
+        })?;
+    }
+    // Permanent endpoint problems are reported now, not retried (exit status 1).
+    match &endpoint {
+        Endpoint::Serial(path) => {
+            crate::link::serial::check_device(path).map_err(LaunchError::Link)?;
+        }
+        Endpoint::Tcp(addr) => {
+            let t = Duration::from_millis(opts.link.connect_timeout_ms);
+            match tokio::time::timeout(t, tokio::net::lookup_host(addr.as_str())).await {
+                Ok(Ok(mut a)) => {
+                    if a.next().is_none() {
+                        return Err(LaunchError::Link(format!("{addr}: no address")));
+                    }
+                }
+                Ok(Err(e)) => {
+                    return Err(LaunchError::Link(format!("{addr}: cannot resolve: {e}")));
+                }
+                Err(_) => {
+                    return Err(LaunchError::Link(format!(
+                        "{addr}: cannot resolve within {t:?}"
+                    )));
+                }
+            }
+        }
+        Endpoint::Sim => {}
     }
     let telemetry = match &d.telemetry {
         Some(p) => Telemetry::open(p).map_err(|source| LaunchError::Telemetry {
@@ -248,7 +300,7 @@ pub async fn run(
                     &link,
                 )
             };
-            let Some(io) = engine::connect(open, &settings, control, &notifier).await else {
+            let Some(io) = engine::connect(open, &settings, control, &notifier).await? else {
                 return Ok(Finished {
                     report: None,
                     pilot,
@@ -258,7 +310,7 @@ pub async fn run(
         }
         Endpoint::Tcp(addr) => {
             let open = || open_session(Transport::tcp(addr.clone()), model, Protocol::Wifi, &link);
-            let Some(io) = engine::connect(open, &settings, control, &notifier).await else {
+            let Some(io) = engine::connect(open, &settings, control, &notifier).await? else {
                 return Ok(Finished {
                     report: None,
                     pilot,
@@ -308,7 +360,13 @@ async fn open_session(
     Session::open(transport, model, protocol, link)
         .await
         .map(SessionIo::new)
-        .map_err(|e| LinkFault::new(e.to_string()))
+        .map_err(|e| {
+            if e.is_permanent() {
+                LinkFault::permanent(e.to_string())
+            } else {
+                LinkFault::new(e.to_string())
+            }
+        })
 }
 
 /// [`run`] as a task of the current runtime.

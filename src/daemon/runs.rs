@@ -87,6 +87,9 @@ pub struct RunSummary {
     pub missed_ticks: u64,
     /// Link faults (each followed by a reconnect) during the run.
     pub link_faults: u32,
+    /// Seconds the link was down (from a failed cycle to the link back) during the run.
+    #[serde(default)]
+    pub link_down_s: f64,
     /// Simulator only: physical contacts (ground truth, next to C as the robot counts them).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub contacts: Option<u32>,
@@ -96,7 +99,7 @@ impl fmt::Display for RunSummary {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(
             f,
-            "run {} {}: T={:.1} s C={} q={:.1} idiotypic_difference_rate={:.1}% cycles={} missed_ticks={} link_faults={}",
+            "run {} {}: T={:.1} s C={} q={:.1} idiotypic_difference_rate={:.1}% cycles={} missed_ticks={} link_faults={} link_down_s={:.1}",
             self.run,
             self.outcome.name(),
             self.t_s,
@@ -105,7 +108,8 @@ impl fmt::Display for RunSummary {
             100.0 * self.idiotypic_difference_rate,
             self.cycles,
             self.missed_ticks,
-            self.link_faults
+            self.link_faults,
+            self.link_down_s
         )?;
         if let Some(c) = self.contacts {
             write!(f, " contacts={c}")?;
@@ -139,6 +143,7 @@ pub struct RunTracker {
     differences: u64,
     missed_ticks: u64,
     link_faults: u32,
+    link_down: std::time::Duration,
 }
 
 impl RunTracker {
@@ -154,6 +159,7 @@ impl RunTracker {
             differences: 0,
             missed_ticks: 0,
             link_faults: 0,
+            link_down: std::time::Duration::ZERO,
         }
     }
 
@@ -175,6 +181,11 @@ impl RunTracker {
     /// Count `n` missed deadlines.
     pub fn add_missed_ticks(&mut self, n: u64) {
         self.missed_ticks += n;
+    }
+
+    /// Add time the link was down.
+    pub fn add_link_down(&mut self, d: std::time::Duration) {
+        self.link_down += d;
     }
 
     /// Count one link fault.
@@ -222,6 +233,7 @@ impl RunTracker {
             cycles: self.cycles,
             missed_ticks: self.missed_ticks,
             link_faults: self.link_faults,
+            link_down_s: self.link_down.as_secs_f64(),
             contacts: None,
         }
     }
@@ -377,6 +389,7 @@ mod tests {
             cycles: 1,
             missed_ticks: 0,
             link_faults: 0,
+            link_down_s: 0.0,
             contacts: None,
         };
         tot.add(&mk(Outcome::Found, 100.0, 2));

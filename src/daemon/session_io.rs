@@ -28,7 +28,10 @@ impl SessionIo {
 /// A session error after [`Session::sense`] / [`Session::actuate`] already tried to recover:
 /// anything but `GaveUp` (or a configuration error) means the link is back.
 fn fault(e: LinkError) -> LinkFault {
-    let recovered = !matches!(e, LinkError::GaveUp { .. } | LinkError::Config(_));
+    if e.is_permanent() {
+        return LinkFault::permanent(e.to_string());
+    }
+    let recovered = !matches!(e, LinkError::GaveUp { .. });
     let message = e.to_string();
     if recovered {
         LinkFault::recovered(message)
@@ -54,9 +57,13 @@ impl RobotIo for SessionIo {
 
     async fn reconnect(&mut self) -> Result<(), LinkFault> {
         let s = self.session.as_mut().ok_or_else(closed)?;
-        s.reconnect()
-            .await
-            .map_err(|e| LinkFault::new(e.to_string()))
+        s.reconnect().await.map_err(|e| {
+            if e.is_permanent() {
+                LinkFault::permanent(e.to_string())
+            } else {
+                LinkFault::new(e.to_string())
+            }
+        })
     }
 
     async fn close(&mut self) -> Result<(), LinkFault> {

@@ -203,6 +203,12 @@ pub struct LinkConfig {
     pub camera_height: u16,
     /// Horizontal field of view of the grid, rad (the paper's 0.3).
     pub camera_fov_rad: f32,
+    /// Longest a final stop may take to reach the device (written, drained, and on WiFi
+    /// acknowledged by the robot's `0x03`), ms. Bounds the exit after SIGTERM.
+    pub stop_timeout_ms: u64,
+    /// `J` + `I` rounds per connect before the camera set-up counts as failed (a corrupted
+    /// byte in one round is cured by the next).
+    pub camera_attempts: u32,
 }
 
 impl Default for LinkConfig {
@@ -218,6 +224,8 @@ impl Default for LinkConfig {
             camera_width: 15,
             camera_height: 3,
             camera_fov_rad: 0.3,
+            stop_timeout_ms: 800,
+            camera_attempts: 3,
         }
     }
 }
@@ -245,10 +253,14 @@ impl LinkConfig {
             ("drain_silence_ms", self.drain_silence_ms),
             ("drain_max_ms", self.drain_max_ms),
             ("connect_timeout_ms", self.connect_timeout_ms),
+            ("stop_timeout_ms", self.stop_timeout_ms),
         ] {
             if v == 0 {
                 return bad(f, v.to_string()).map_err(|e| e.append("must be > 0"));
             }
+        }
+        if self.camera_attempts == 0 {
+            return bad("camera_attempts", "0".into()).map_err(|e| e.append("must be >= 1"));
         }
         if self.camera_width == 0 || self.camera_height == 0 {
             return bad(
@@ -309,6 +321,14 @@ pub enum LinkError {
     /// A bad configuration (permanent).
     #[error("bad link configuration: {0}")]
     Config(String),
+    /// The robot cannot do what the configuration asks (permanent): a `V` banner of the
+    /// other robot generation, a camera setting it consistently refuses.
+    #[error("{0}")]
+    WrongRobot(String),
+    /// The camera set-up (`J`, checked with `I`) did not take this time (transient: a
+    /// corrupted reply; the next connect tries again).
+    #[error("camera set-up failed: {0}")]
+    Camera(String),
     /// Reconnecting failed every time (permanent).
     #[error("gave up reconnecting to {target} after {attempts} attempts; last error: {last}")]
     GaveUp {
@@ -325,7 +345,17 @@ impl LinkError {
     /// True for link faults a resync or reconnect can cure (timeout, EOF, BrokenPipe, EIO,
     /// garbage, failed connect or probe); false for a bad configuration or after giving up.
     pub fn is_transient(&self) -> bool {
-        !matches!(self, LinkError::Config(_) | LinkError::GaveUp { .. })
+        !self.is_permanent() && !matches!(self, LinkError::GaveUp { .. })
+    }
+
+    /// True for errors that no retry can cure: fix the configuration (exit status 1).
+    pub fn is_permanent(&self) -> bool {
+        match self {
+            LinkError::Config(_) | LinkError::WrongRobot(_) => true,
+            // Not a tty, an invalid address: opening again will not help.
+            LinkError::Connect { source, .. } => source.kind() == io::ErrorKind::InvalidInput,
+            _ => false,
+        }
     }
 
     /// True when the stream itself is gone, so that only a reconnect helps.

@@ -242,6 +242,16 @@ impl Session {
     }
 
     async fn connect_once(&mut self) -> Result<(), LinkError> {
+        self.open_stream().await?;
+        let r = self.handshake().await;
+        if r.is_err() {
+            self.stream = None;
+        }
+        r
+    }
+
+    /// Open the byte stream (no bytes sent yet).
+    async fn open_stream(&mut self) -> Result<(), LinkError> {
         let target = self.connector.describe();
         let t = LinkConfig::ms(self.cfg.connect_timeout_ms);
         let stream = match tokio::time::timeout(t, self.connector.connect()).await {
@@ -258,11 +268,7 @@ impl Session {
             }
         };
         self.stream = Some(stream);
-        let r = self.handshake().await;
-        if r.is_err() {
-            self.stream = None;
-        }
-        r
+        Ok(())
     }
 
     async fn handshake(&mut self) -> Result<(), LinkError> {
@@ -406,9 +412,10 @@ impl Session {
     }
 
     async fn handshake_sercom(&mut self) -> Result<(), LinkError> {
-        // End any half-sent command, batch or line, then wait for silence (§5.2 items 1, 3).
-        self.sercom.encode(SercomRequest::Resync, &mut self.wbuf)?;
-        self.flush_wbuf().await?;
+        // Stop first (§5.2 items 1, 3, 9): the zeros and `\r` end any half-sent command,
+        // batch or line, and the stop follows in the same write, drained to the device
+        // before anything that can take time (drain, probe, camera).
+        self.write_stop_sercom().await?;
         let chatter = self.drain().await?;
         if !chatter
             .trim_matches(|c: char| c.is_whitespace() || c == '\0')
@@ -422,6 +429,21 @@ impl Session {
         let v = self
             .expect_line('v', self.deadline(), "the V probe")
             .await?;
+        if let Some(found) = banner_model(&v)
+            && found != self.model
+        {
+            let (want, hint) = match found {
+                RobotModel::Epuck1 => ("epuck1", "advanced sercom"),
+                RobotModel::Epuck2 => ("epuck2", "asercom2"),
+            };
+            return Err(LinkError::WrongRobot(format!(
+                "{}: the robot answers V with {v:?}, which is an {found:?} ({hint}), but the \
+                 daemon speaks the {:?} protocol: use --robot {want} (or robot = \"{want}\" in \
+                 [daemon])",
+                self.connector.describe(),
+                self.model
+            )));
+        }
         // The second line ("HW version: ...") and anything else: drain until silence.
         let rest = self.drain().await?;
         let hw = rest.lines().map(str::trim).find(|l| !l.is_empty());
@@ -431,42 +453,74 @@ impl Session {
         };
         tracing::info!(target = %self.connector.describe(), firmware = %fw, "robot answered");
         self.firmware = Some(fw);
-        // Camera: J, then I to see what the firmware really took (it falls back silently).
+        self.setup_camera().await
+    }
+
+    /// `J` with the planned geometry, then `I` to see what the firmware really took (it falls
+    /// back to 40 × 40 silently, §1.5), up to `camera_attempts` times. A robot that answers
+    /// the same wrong setting every time cannot deliver the grid: [`LinkError::WrongRobot`].
+    /// Any other failure is [`LinkError::Camera`] (transient). Never runs on a setting the
+    /// robot did not confirm, nor on one larger than the robot's image buffer.
+    async fn setup_camera(&mut self) -> Result<(), LinkError> {
         let g = self.camera.geometry;
-        self.sercom.reset();
-        self.line(
-            &format!("J,{},{},{},{}", g.mode, g.width, g.height, g.zoom),
-            1,
-        )
-        .await?;
-        self.expect_line('j', self.deadline(), "the J camera setting")
-            .await?;
-        self.line("I", 1).await?;
-        let i = self
-            .expect_line('i', self.deadline(), "the I camera query")
-            .await?;
-        let f: Vec<u16> = i
-            .split(',')
-            .skip(1)
-            .filter_map(|x| x.trim().parse().ok())
-            .collect();
-        let actual = match f.as_slice() {
-            [mode, w, h, zoom, ..] => CameraGeometry {
-                mode: *mode as u8,
-                width: *w,
-                height: *h,
-                zoom: *zoom,
-            },
-            _ => g,
-        };
-        if actual != g {
-            tracing::warn!(asked = ?g, got = ?actual, "the robot did not take the camera setting");
+        let ask = format!("J,{},{},{},{}", g.mode, g.width, g.height, g.zoom);
+        let mut answers: Vec<Option<CameraGeometry>> = Vec::new();
+        let mut last = String::new();
+        for attempt in 1..=self.cfg.camera_attempts {
+            if attempt > 1 {
+                // Whatever is left of a garbled exchange.
+                self.drain().await?;
+            }
+            self.sercom.reset();
+            let r: Result<Option<CameraGeometry>, LinkError> = async {
+                self.line(&ask, 1).await?;
+                self.expect_line('j', self.deadline(), "the J camera setting")
+                    .await?;
+                self.line("I", 1).await?;
+                let i = self
+                    .expect_line('i', self.deadline(), "the I camera query")
+                    .await?;
+                last = i.clone();
+                Ok(parse_camera_reply(&i, self.model))
+            }
+            .await;
+            match r {
+                Ok(Some(actual)) if actual == g => {
+                    self.sercom.set_camera(actual);
+                    self.camera.image_fov = actual.fov_rad();
+                    if attempt > 1 {
+                        tracing::info!(attempt, "camera set-up confirmed");
+                    }
+                    return Ok(());
+                }
+                Ok(a) => {
+                    tracing::warn!(attempt, asked = %ask, answer = %last, "the robot did not confirm the camera setting");
+                    answers.push(a);
+                }
+                Err(e) if e.is_link_lost() => return Err(e),
+                Err(e) => {
+                    tracing::warn!(attempt, asked = %ask, error = %e, "camera set-up exchange failed");
+                    last = e.to_string();
+                    answers.push(None);
+                }
+            }
         }
-        self.sercom.set_camera(actual);
-        self.camera.image_fov = actual.fov_rad();
-        // Stop first.
-        self.write_stop_sercom().await?;
-        Ok(())
+        if let Some(Some(first)) = answers.first()
+            && answers.iter().all(|a| *a == Some(*first))
+        {
+            return Err(LinkError::WrongRobot(format!(
+                "{}: asked the camera for {ask} (colour {}x{}), the robot answers {first:?} \
+                 every time ({} attempts): it cannot deliver the configured grid",
+                self.connector.describe(),
+                g.width,
+                g.height,
+                answers.len()
+            )));
+        }
+        Err(LinkError::Camera(format!(
+            "asked {ask}, no confirmation in {} attempts (last: {last})",
+            self.cfg.camera_attempts
+        )))
     }
 
     fn stop_commands(&self) -> BinCommand {
@@ -476,7 +530,13 @@ impl Session {
         }
     }
 
+    /// The serial stop (§5.2 item 3): [`SercomRequest::Resync`] (zeros that complete any
+    /// half-sent command and end the batch, a `\r` that ends any half line) and the stop as
+    /// a terminated batch, in one write drained to the device. Safe whatever state the
+    /// robot's parser is in; the robot's parser is outside a batch afterwards.
     async fn write_stop_sercom(&mut self) -> Result<(), LinkError> {
+        self.wbuf.clear();
+        self.sercom.encode(SercomRequest::Resync, &mut self.wbuf)?;
         let stop = self.stop_commands();
         self.sercom
             .encode_commands(std::slice::from_ref(&stop), true, &mut self.wbuf);
@@ -846,44 +906,117 @@ impl Session {
 
     /// The stop bytes alone (no waiting for a reply).
     async fn write_stop_raw(&mut self) -> Result<(), LinkError> {
-        self.wbuf.clear();
         match self.protocol {
-            Protocol::Sercom => {
-                // Terminate any half batch with the stop itself.
-                let stop = self.stop_commands();
-                stop.write(&mut self.wbuf);
-                self.wbuf.extend_from_slice(&[0]);
+            Protocol::Sercom => self.write_stop_sercom().await,
+            Protocol::Wifi => {
+                self.wbuf.clear();
+                self.last_cmd = WheelCommand::STOP;
+                self.send_wifi(WifiCommand::STOP).await
             }
-            Protocol::Wifi => self.wifi.encode(WifiCommand::STOP, &mut self.wbuf)?,
         }
-        self.flush_wbuf().await
     }
 
-    /// Stop the robot, then close the stream. If the stop cannot be written, one reconnect
-    /// is tried (its handshake stops the robot). WiFi: zero-speed command, then read until
-    /// `0x03`, because the e-puck2 keeps driving after a TCP drop.
-    pub async fn close(mut self) -> Result<(), LinkError> {
+    /// The final stop, on the open stream or (when the link is down) on one fresh
+    /// connection: serial — resync zeros and the stop, drained to the device; WiFi —
+    /// zero-speed command, then read until the robot's `0x03` (§5.2 item 9).
+    async fn final_stop(&mut self) -> Result<(), LinkError> {
+        if self.stream.is_none() {
+            self.open_stream().await?;
+            self.wifi = WifiCodec::new();
+            self.wifi_fresh = true;
+        }
+        self.sercom.reset();
         let r = match self.protocol {
-            Protocol::Sercom => {
-                self.sercom.reset();
-                self.write_stop_sercom().await
-            }
+            Protocol::Sercom => self.write_stop_sercom().await,
             Protocol::Wifi => self.stop_wifi().await,
         };
-        let r = match r {
-            Ok(()) => Ok(()),
-            Err(e) => {
-                tracing::warn!(error = %e, "stop before close failed; reconnecting once to stop");
-                self.cfg.reconnect_attempts = 1;
+        match r {
+            Err(e) if e.is_link_lost() => {
+                // The stream died under us: one fresh connection, just to stop.
                 self.stream = None;
-                self.reconnect().await
+                self.open_stream().await?;
+                self.wifi = WifiCodec::new();
+                self.wifi_fresh = true;
+                match self.protocol {
+                    Protocol::Sercom => self.write_stop_sercom().await,
+                    Protocol::Wifi => self.stop_wifi().await,
+                }
+            }
+            r => r,
+        }
+    }
+
+    /// Stop the robot, then close the stream. Returns once the stop is on the wire (written
+    /// and drained; on WiFi acknowledged) or `stop_timeout_ms` has passed, whichever comes
+    /// first, and logs which. Safe to call in any state, also after a request was cut in
+    /// half or while the link is down (one connect is tried, within the same bound).
+    pub async fn close(mut self) -> Result<(), LinkError> {
+        let budget = LinkConfig::ms(self.cfg.stop_timeout_ms);
+        let target = self.connector.describe();
+        let t0 = Instant::now();
+        let r = match tokio::time::timeout(budget, self.final_stop()).await {
+            Ok(Ok(())) => {
+                tracing::info!(%target, after = ?t0.elapsed(), "final stop on the wire");
+                Ok(())
+            }
+            Ok(Err(e)) => {
+                tracing::error!(%target, error = %e, "final stop NOT sent");
+                Err(e)
+            }
+            Err(_) => {
+                tracing::error!(%target, "final stop NOT confirmed on the wire within {budget:?}");
+                Err(LinkError::Timeout {
+                    what: "the final stop",
+                    after: budget,
+                })
             }
         };
         if let Some(mut s) = self.stream.take() {
-            let _ = tokio::time::timeout(Duration::from_millis(200), s.shutdown()).await;
+            let _ = tokio::time::timeout(Duration::from_millis(100), s.shutdown()).await;
         }
         r
     }
+}
+
+/// The robot generation a `V` banner names: `v,Version 1.x …` is the e-puck1 advanced
+/// sercom, `v,Version 2.x …` the e-puck2 asercom2 (§1.3, §2.1). `None` when the banner does
+/// not say.
+pub fn banner_model(v: &str) -> Option<RobotModel> {
+    let rest = &v[v.find("Version")? + "Version".len()..];
+    let major: u32 = rest
+        .trim_start()
+        .split(|c: char| !c.is_ascii_digit())
+        .next()?
+        .parse()
+        .ok()?;
+    match major {
+        1 => Some(RobotModel::Epuck1),
+        2 => Some(RobotModel::Epuck2),
+        _ => None,
+    }
+}
+
+/// The camera setting of an `I` reply (`i,mode,width,height,zoom[,size]`), when all four
+/// fields parse and the image fits the robot's image buffer (3,456 B e-puck1, 4,136 B
+/// e-puck2); `None` for a garbled or impossible answer.
+pub fn parse_camera_reply(line: &str, model: RobotModel) -> Option<CameraGeometry> {
+    let mut f = line.trim().split(',');
+    if f.next()? != "i" {
+        return None;
+    }
+    let mut num = || f.next()?.trim().parse::<u16>().ok();
+    let (mode, width, height, zoom) = (num()?, num()?, num()?, num()?);
+    let g = CameraGeometry {
+        mode: u8::try_from(mode).ok()?,
+        width,
+        height,
+        zoom,
+    };
+    let limit = match model {
+        RobotModel::Epuck1 => EPUCK1_IMAGE_BUFFER,
+        RobotModel::Epuck2 => EPUCK2_IMAGE_BUFFER,
+    };
+    (g.width > 0 && g.height > 0 && g.pixel_bytes() <= limit).then_some(g)
 }
 
 /// Field of view of a received serial image: the planned one, or the fallback's own.

@@ -940,6 +940,11 @@ impl RobotSercomCodec {
     pub fn in_batch(&self) -> bool {
         self.in_batch
     }
+
+    /// True while an ASCII line has begun but not ended.
+    pub fn in_line(&self) -> bool {
+        self.line.is_some()
+    }
 }
 
 impl Decoder for RobotSercomCodec {
