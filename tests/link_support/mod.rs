@@ -224,3 +224,95 @@ pub fn stop_is_first(model: RobotModel, bytes: &[u8]) -> Result<(), String> {
 fn tail(v: &[RobotInput]) -> &[RobotInput] {
     &v[v.len().saturating_sub(6)..]
 }
+
+/// The robot's end of one connection, recording what the robot receives (with arrival
+/// times) before any fault injection wrapped around it; after `freeze_at` the robot's
+/// replies are swallowed (a frozen firmware: it reads but answers nothing).
+pub struct Recorder {
+    inner: epuckd::link::BoxStream,
+    log: WireLog,
+    freeze_at: Option<Instant>,
+}
+
+impl Recorder {
+    /// Wrap the robot's end `inner`; the log gets the connection's opening time as its
+    /// first (empty) chunk.
+    pub fn new(inner: epuckd::link::BoxStream, freeze_at: Option<Instant>) -> (Recorder, WireLog) {
+        let log = WireLog::default();
+        lock(&log).received.push(Chunk {
+            at: Instant::now(),
+            bytes: Vec::new(),
+        });
+        (
+            Recorder {
+                inner,
+                log: log.clone(),
+                freeze_at,
+            },
+            log,
+        )
+    }
+}
+
+impl AsyncRead for Recorder {
+    fn poll_read(
+        mut self: std::pin::Pin<&mut Self>,
+        cx: &mut std::task::Context<'_>,
+        buf: &mut tokio::io::ReadBuf<'_>,
+    ) -> std::task::Poll<std::io::Result<()>> {
+        let before = buf.filled().len();
+        let r = std::pin::Pin::new(&mut self.inner).poll_read(cx, buf);
+        if let std::task::Poll::Ready(Ok(())) = r
+            && buf.filled().len() > before
+        {
+            let bytes = buf.filled()[before..].to_vec();
+            lock(&self.log).received.push(Chunk {
+                at: Instant::now(),
+                bytes,
+            });
+        }
+        r
+    }
+}
+
+impl AsyncWrite for Recorder {
+    fn poll_write(
+        mut self: std::pin::Pin<&mut Self>,
+        cx: &mut std::task::Context<'_>,
+        buf: &[u8],
+    ) -> std::task::Poll<std::io::Result<usize>> {
+        if self.freeze_at.is_some_and(|t| Instant::now() >= t) {
+            return std::task::Poll::Ready(Ok(buf.len()));
+        }
+        std::pin::Pin::new(&mut self.inner).poll_write(cx, buf)
+    }
+    fn poll_flush(
+        mut self: std::pin::Pin<&mut Self>,
+        cx: &mut std::task::Context<'_>,
+    ) -> std::task::Poll<std::io::Result<()>> {
+        std::pin::Pin::new(&mut self.inner).poll_flush(cx)
+    }
+    fn poll_shutdown(
+        mut self: std::pin::Pin<&mut Self>,
+        cx: &mut std::task::Context<'_>,
+    ) -> std::task::Poll<std::io::Result<()>> {
+        std::pin::Pin::new(&mut self.inner).poll_shutdown(cx)
+    }
+}
+
+/// When the first stop command of a connection arrived (the chunk that completes it).
+pub fn first_stop_at(model: RobotModel, w: &Wire) -> Option<Instant> {
+    let mut p = RobotSercomCodec::new(model);
+    let mut buf = BytesMut::new();
+    for c in &w.received {
+        buf.extend_from_slice(&c.bytes);
+        while let Ok(Some(i)) = p.decode(&mut buf) {
+            if let RobotInput::Command(cmd) = i
+                && is_stop(&cmd)
+            {
+                return Some(c.at);
+            }
+        }
+    }
+    None
+}
