@@ -1041,6 +1041,34 @@ mod tests {
     }
 
     #[test]
+    fn banners_name_the_robot() {
+        use crate::virtual_robot::firmware::{EPUCK1_VERSION, EPUCK2_VERSION};
+        assert_eq!(banner_model(EPUCK1_VERSION), Some(RobotModel::Epuck1));
+        assert_eq!(banner_model(EPUCK2_VERSION), Some(RobotModel::Epuck2));
+        assert_eq!(
+            banner_model("v,Version 1.1.3 September 2006"),
+            Some(RobotModel::Epuck1)
+        );
+        assert_eq!(banner_model("v,something else"), None);
+        assert_eq!(banner_model("v,Version x"), None);
+    }
+
+    #[test]
+    fn camera_replies_are_bounded_by_the_image_buffer() {
+        let ok = parse_camera_reply("i,1,15,3,15,90", RobotModel::Epuck1).unwrap();
+        assert_eq!((ok.mode, ok.width, ok.height, ok.zoom), (1, 15, 3, 15));
+        // 40 × 40 × 2 = 3,200 B fits the e-puck1's 3,456 B; 64 × 64 × 2 does not.
+        assert!(parse_camera_reply("i,1,40,40,8", RobotModel::Epuck1).is_some());
+        assert!(parse_camera_reply("i,1,64,64,8", RobotModel::Epuck1).is_none());
+        assert!(parse_camera_reply("i,1,65535,65535,1", RobotModel::Epuck2).is_none());
+        // Garbled fields are not shifted into place.
+        assert!(parse_camera_reply("i,1,1\u{ca},3,15", RobotModel::Epuck1).is_none());
+        assert!(parse_camera_reply("i,1,15,3", RobotModel::Epuck1).is_none());
+        assert!(parse_camera_reply("j", RobotModel::Epuck1).is_none());
+        assert!(parse_camera_reply("i,1,0,3,15", RobotModel::Epuck1).is_none());
+    }
+
+    #[test]
     fn camera_plans() {
         let cfg = LinkConfig::default();
         let p = camera_plan(RobotModel::Epuck1, Protocol::Sercom, &cfg).unwrap();

@@ -316,3 +316,41 @@ pub fn first_stop_at(model: RobotModel, w: &Wire) -> Option<Instant> {
     }
     None
 }
+
+/// A scripted robot on `stream`: every ASCII line goes to `answer`, whose lines are sent
+/// back (`\r\n` added); binary commands are parsed and ignored (no replies). For robots
+/// that misbehave in one precise way.
+pub async fn scripted_robot<S: AsyncRead + AsyncWrite + Unpin>(
+    mut stream: S,
+    model: RobotModel,
+    mut answer: impl FnMut(&str) -> Vec<String>,
+) {
+    let mut parser = RobotSercomCodec::new(model);
+    let mut buf = BytesMut::new();
+    loop {
+        match stream.read_buf(&mut buf).await {
+            Ok(0) | Err(_) => return,
+            Ok(_) => {}
+        }
+        while let Ok(Some(i)) = parser.decode(&mut buf) {
+            if let RobotInput::Line(l) = i {
+                let mut out = Vec::new();
+                for a in answer(&l) {
+                    out.extend_from_slice(a.as_bytes());
+                    out.extend_from_slice(b"\r\n");
+                }
+                if stream.write_all(&out).await.is_err() {
+                    return;
+                }
+            }
+        }
+    }
+}
+
+/// The `V` reply of a virtual e-puck1, for scripted robots.
+pub fn epuck1_banner() -> Vec<String> {
+    vec![
+        epuckd::virtual_robot::firmware::EPUCK1_VERSION.to_string(),
+        epuckd::virtual_robot::firmware::HW_VERSION.to_string(),
+    ]
+}
