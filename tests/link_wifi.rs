@@ -110,3 +110,54 @@ async fn the_cli_serves_wifi_on_tcp() {
         s.close().await.unwrap();
     }
 }
+
+/// A TCP client that connects and then sends nothing is dropped after the idle timeout
+/// (it held the virtual robot forever before), and the next client is served.
+#[tokio::test(start_paused = true)]
+async fn an_idle_tcp_client_is_dropped_and_the_next_one_served() {
+    use epuckd::link::Impairment;
+    use epuckd::virtual_robot::{Options, PlainBody, VirtualRobot, listen};
+    use tokio::io::{AsyncReadExt, AsyncWriteExt};
+    let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let addr = listener.local_addr().unwrap();
+    let mut robot = VirtualRobot::new(
+        PlainBody::new(),
+        epuckd::frame::RobotModel::Epuck2,
+        epuckd::proto::Protocol::Wifi,
+        Options {
+            idle_timeout: Some(std::time::Duration::from_secs(5)),
+            ..Options::default()
+        },
+    );
+    let clients = std::sync::Arc::new(std::sync::Mutex::new(0u32));
+    let c = clients.clone();
+    tokio::spawn(async move {
+        let _ = listen::serve_tcp(&mut robot, listener, &Impairment::default(), |_| {
+            *c.lock().unwrap() += 1;
+        })
+        .await;
+    });
+    let mut idle = tokio::net::TcpStream::connect(addr).await.unwrap();
+    tokio::time::sleep(std::time::Duration::from_secs(6)).await;
+    // The robot closed the idle connection.
+    let mut b = [0u8; 16];
+    let n = tokio::time::timeout(std::time::Duration::from_secs(1), idle.read(&mut b))
+        .await
+        .expect("the robot closed the idle client")
+        .unwrap_or(0);
+    assert_eq!(n, 0);
+    // A new client is accepted and answered (a zero-speed command, request 0 → 0x03).
+    let mut next = tokio::net::TcpStream::connect(addr).await.unwrap();
+    let mut cmd = bytes::BytesMut::new();
+    use tokio_util::codec::Encoder;
+    epuckd::proto::wifi::WifiCodec::new()
+        .encode(epuckd::proto::wifi::WifiCommand::STOP, &mut cmd)
+        .unwrap();
+    next.write_all(&cmd).await.unwrap();
+    let n = tokio::time::timeout(std::time::Duration::from_secs(1), next.read(&mut b))
+        .await
+        .expect("the next client is served")
+        .unwrap();
+    assert!(n >= 1 && b[0] == 0x03, "{:?}", &b[..n]);
+    assert_eq!(*clients.lock().unwrap(), 2);
+}

@@ -48,6 +48,10 @@ pub struct Args {
     /// Seed of the world (placement, wanderers, IR noise) and of the fault injection.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// TCP: drop a client that sends nothing for this many seconds (0 = never), so that a
+    /// vanished client does not hold the robot forever.
+    #[arg(long, value_name = "SECONDS", default_value_t = 300.0)]
+    pub idle_timeout_s: f64,
 }
 
 fn parse_model(s: &str) -> Result<RobotModel, String> {
@@ -119,6 +123,12 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
         bail!("--robot epuck1 does not speak the WiFi protocol: use --robot epuck2");
     }
     let imp = impairment(&args)?;
+    if !(args.idle_timeout_s.is_finite() && args.idle_timeout_s >= 0.0) {
+        bail!(
+            "--idle-timeout-s {}: must be a number of seconds >= 0",
+            args.idle_timeout_s
+        );
+    }
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()
@@ -152,7 +162,16 @@ async fn run<B: Body + Send>(
     listen: Listen,
     imp: Impairment,
 ) -> anyhow::Result<ExitCode> {
-    let mut robot = VirtualRobot::new(body, args.robot, protocol, Options::default());
+    let options = Options {
+        idle_timeout: match listen {
+            Listen::Tcp(_) if args.idle_timeout_s > 0.0 => {
+                Some(Duration::from_secs_f64(args.idle_timeout_s))
+            }
+            _ => None,
+        },
+        ..Options::default()
+    };
+    let mut robot = VirtualRobot::new(body, args.robot, protocol, options);
     let name = format!("{:?} ({protocol}, world {})", args.robot, args.world).to_lowercase();
     let served = async {
         match &listen {

@@ -723,7 +723,11 @@ impl SercomCodec {
     ) -> Result<CameraGeometry, ProtoError> {
         let matches =
             |g: &CameraGeometry| g.mode == mode && g.width as u8 == w && g.height as u8 == h;
-        if matches(&self.camera) {
+        let limit = match self.model {
+            RobotModel::Epuck1 => EPUCK1_IMAGE_BUFFER,
+            RobotModel::Epuck2 => EPUCK2_IMAGE_BUFFER,
+        };
+        if matches(&self.camera) && self.camera.pixel_bytes() <= limit {
             Ok(self.camera)
         } else if matches(&CameraGeometry::DEFAULT) {
             self.fell_back = true;

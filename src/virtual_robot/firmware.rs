@@ -22,6 +22,12 @@ pub const HW_VERSION: &str = "HW version: epuckd virtual robot";
 /// Reply to an unknown ASCII command.
 pub const NOT_FOUND: &str = "z,Command not found";
 
+/// Most reply bytes a batch may collect before its 0x00 (a real robot's send buffer is a
+/// few kB; a PC that sends image commands without ever ending the batch must not make the
+/// virtual robot allocate without bound). Replies beyond it are dropped, and logged once
+/// per batch.
+pub const MAX_BATCH_REPLY: usize = 64 * 1024;
+
 /// Firmware state of one virtual e-puck on a serial line.
 #[derive(Debug, Clone)]
 pub struct SercomFirmware {
@@ -33,6 +39,7 @@ pub struct SercomFirmware {
     front_led: bool,
     reply: Vec<u8>,
     commands: u64,
+    overflowed: bool,
 }
 
 impl SercomFirmware {
@@ -47,6 +54,7 @@ impl SercomFirmware {
             front_led: false,
             reply: Vec::new(),
             commands: 0,
+            overflowed: false,
         }
     }
 
@@ -176,9 +184,21 @@ impl SercomFirmware {
         match input {
             RobotInput::End => {
                 out.append(&mut self.reply);
+                self.overflowed = false;
             }
             RobotInput::Command(c) => {
                 self.commands += 1;
+                let answers = crate::proto::sercom::reply_len(self.model, c.byte()) != Some(0);
+                if answers && self.reply.len() >= MAX_BATCH_REPLY {
+                    if !self.overflowed {
+                        self.overflowed = true;
+                        tracing::warn!(
+                            "virtual robot: batch reply over {MAX_BATCH_REPLY} bytes without a \
+                             0x00; dropping further replies of this batch"
+                        );
+                    }
+                    return;
+                }
                 self.binary(body, c, out);
             }
             RobotInput::Line(line) => {
@@ -421,6 +441,26 @@ mod tests {
             fw.handle(body, i, &mut out);
         }
         out
+    }
+
+    #[test]
+    fn unterminated_image_commands_leave_the_reply_queue_bounded() {
+        // 8 MB of 0xB7 without a 0x00 took the virtual robot to 10.6 GB before.
+        let mut fw = SercomFirmware::new(RobotModel::Epuck1);
+        let mut body = PlainBody::new();
+        let mut out = Vec::new();
+        for _ in 0..5000 {
+            fw.handle(&mut body, RobotInput::Command(BinCommand::Image), &mut out);
+        }
+        assert!(out.is_empty());
+        assert!(fw.reply.len() < MAX_BATCH_REPLY + EPUCK2_IMAGE_BUFFER + 3);
+        fw.handle(&mut body, RobotInput::End, &mut out);
+        assert!(out.len() >= MAX_BATCH_REPLY && out.len() < MAX_BATCH_REPLY + 4096);
+        // The next batch answers again.
+        out.clear();
+        fw.handle(&mut body, RobotInput::Command(BinCommand::Steps), &mut out);
+        fw.handle(&mut body, RobotInput::End, &mut out);
+        assert_eq!(out.len(), 4);
     }
 
     #[test]

@@ -56,7 +56,11 @@ pub async fn serve_tcp<B: Body>(
         cfg.seed = cfg.seed.wrapping_add(n);
         n += 1;
         if let Err(e) = robot.serve(impair(Box::new(sock), cfg)).await {
-            tracing::info!(%peer, "client ended: {e}");
+            if e.kind() == io::ErrorKind::TimedOut {
+                tracing::warn!(%peer, "{e}");
+            } else {
+                tracing::info!(%peer, "client ended: {e}");
+            }
         }
     }
 }

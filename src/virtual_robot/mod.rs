@@ -43,14 +43,30 @@ pub use plain_body::PlainBody;
 pub struct Options {
     /// Period of one WiFi streaming state (firmware: 10 ms).
     pub wifi_period: Duration,
+    /// Drop a client that sends nothing for this long (`None`: never). A client that
+    /// vanished without closing (a killed process behind a NAT, a cable pulled) must not
+    /// hold the one-client robot forever.
+    pub idle_timeout: Option<Duration>,
 }
 
 impl Default for Options {
     fn default() -> Self {
         Options {
             wifi_period: Duration::from_millis(10),
+            idle_timeout: None,
         }
     }
+}
+
+/// Most WiFi commands queued between two streaming periods; older ones are dropped (a
+/// client that floods commands must not grow the queue without bound).
+const WIFI_QUEUE_MAX: usize = 64;
+
+fn idle_error(after: Duration) -> io::Error {
+    io::Error::new(
+        io::ErrorKind::TimedOut,
+        format!("the client sent nothing for {after:?}: dropped"),
+    )
 }
 
 /// WiFi: commands pending at once from which the firmware keeps only the newest (§3.2).
@@ -145,7 +161,13 @@ impl<B: Body> VirtualRobot<B> {
         let mut buf = BytesMut::with_capacity(4096);
         let mut out = Vec::with_capacity(4096);
         loop {
-            if stream.read_buf(&mut buf).await? == 0 {
+            let n = match self.options.idle_timeout {
+                Some(t) => tokio::time::timeout(t, stream.read_buf(&mut buf))
+                    .await
+                    .map_err(|_| idle_error(t))??,
+                None => stream.read_buf(&mut buf).await?,
+            };
+            if n == 0 {
                 return Ok(());
             }
             while let Ok(Some(input)) = self.parser.decode(&mut buf) {
@@ -189,7 +211,13 @@ impl<B: Body> VirtualRobot<B> {
         let mut out = BytesMut::with_capacity(wifi::IMAGE_BYTES + 256);
         // Nothing is sent until a complete command has arrived (§3.2 step 2).
         while queue.is_empty() {
-            if stream.read_buf(&mut buf).await? == 0 {
+            let n = match self.options.idle_timeout {
+                Some(t) => tokio::time::timeout(t, stream.read_buf(&mut buf))
+                    .await
+                    .map_err(|_| idle_error(t))??,
+                None => stream.read_buf(&mut buf).await?,
+            };
+            if n == 0 {
                 return Ok(());
             }
             while let Ok(Some(c)) = codec.decode(&mut buf) {
@@ -198,6 +226,7 @@ impl<B: Body> VirtualRobot<B> {
         }
         let mut tick = tokio::time::interval(self.options.wifi_period);
         tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+        let mut last_heard = Instant::now();
         loop {
             tokio::select! {
                 biased;
@@ -212,11 +241,20 @@ impl<B: Body> VirtualRobot<B> {
                         }
                         return Ok(());
                     }
+                    last_heard = Instant::now();
                     while let Ok(Some(c)) = codec.decode(&mut buf) {
+                        if queue.len() >= WIFI_QUEUE_MAX {
+                            queue.pop_front();
+                        }
                         queue.push_back(c);
                     }
                 }
                 _ = tick.tick() => {
+                    if let Some(t) = self.options.idle_timeout
+                        && last_heard.elapsed() >= t
+                    {
+                        return Err(idle_error(t));
+                    }
                     if queue.len() >= WIFI_COLLAPSE {
                         let newest = queue.pop_back();
                         queue.clear();
