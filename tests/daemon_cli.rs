@@ -264,3 +264,79 @@ fn state_survives_a_restart_with_the_shipped_seeds() {
     );
     assert!(String::from_utf8_lossy(&second.stdout).starts_with("run 2 "));
 }
+
+/// Permanent problems with the robot's endpoint exit with status 1 at once, with one line
+/// naming the path or address and what to do (before: retried forever, an endless restart
+/// under systemd).
+#[test]
+fn permanent_link_errors_exit_1_within_a_second() {
+    let dir = tempfile::tempdir().unwrap();
+    let regular = dir.path().join("not-a-device");
+    std::fs::write(&regular, "x").unwrap();
+    let regular = regular.to_str().unwrap().to_string();
+    daemon_support::write_seeds(&dir.path().join("seeds.json"), 1);
+    let cases: Vec<(Vec<&str>, Vec<&str>)> = vec![
+        (
+            vec!["--port", "/does/not/exist"],
+            vec!["/does/not/exist", "rfcomm bind"],
+        ),
+        (
+            vec!["--port", "/dev/null"],
+            vec!["/dev/null", "not a terminal"],
+        ),
+        (
+            vec!["--port", &regular],
+            vec!["not-a-device", "not a serial device"],
+        ),
+        (
+            vec!["--host", "127.0.0.1:99999"],
+            vec!["99999", "1..=65535"],
+        ),
+        (
+            vec!["--host", "127.0.0.1", "--robot", "epuck1"],
+            vec!["--robot", "epuck2"],
+        ),
+    ];
+    for (args, needles) in cases {
+        let t0 = std::time::Instant::now();
+        let mut args = args;
+        args.extend(["--seeds", "seeds.json"]);
+        let out = epuckd(dir.path(), &args);
+        let took = t0.elapsed();
+        assert_one_line_error(&out, &needles);
+        assert_eq!(out.status.code(), Some(1), "{args:?}");
+        assert!(
+            took < std::time::Duration::from_secs(1),
+            "{args:?} took {took:?}"
+        );
+    }
+}
+
+/// An unresolvable host exits 1 (the name lookup's own time is not bounded by us).
+#[test]
+fn an_unresolvable_host_exits_1() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = epuckd(dir.path(), &["--host", "no-such-robot.invalid"]);
+    assert_one_line_error(&out, &["no-such-robot.invalid", "resolve"]);
+    assert_eq!(out.status.code(), Some(1));
+}
+
+/// A state file the daemon could not save is found at start, not after a whole run.
+#[test]
+fn an_unwritable_state_path_is_refused_at_start() {
+    let dir = tempfile::tempdir().unwrap();
+    daemon_support::write_seeds(&dir.path().join("seeds.json"), 1);
+    let out = epuckd(
+        dir.path(),
+        &[
+            "--transport",
+            "sim",
+            "--seeds",
+            "seeds.json",
+            "--state",
+            "no/such/dir/state.json",
+        ],
+    );
+    assert_one_line_error(&out, &["no/such/dir/state.json", "not writable"]);
+    assert_eq!(out.status.code(), Some(1));
+}

@@ -261,3 +261,31 @@ async fn sigterm_at_100_phases_leaves_a_complete_stop_last_on_the_pty() {
         "an exit took {max_exit:?} after SIGTERM"
     );
 }
+
+/// `--robot epuck2` against an e-puck1: the `V` banner says which robot it is, and the
+/// daemon exits 1 with the hint instead of looping on "bad image header".
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn wrong_robot_for_the_protocol_exits_1_with_a_hint() {
+    let dir = tempfile::tempdir().unwrap();
+    let seeds = seeds(dir.path());
+    let path = dir.path().join("epuck");
+    let fw = Arc::new(Mutex::new(SercomFirmware::new(RobotModel::Epuck1)));
+    let (_pty, stream) = Pty::create(&path).unwrap();
+    let (_log, _robot) = serve(stream, fw);
+    let out = tokio::task::spawn_blocking(move || {
+        Command::new(BIN)
+            .arg("--port")
+            .arg(&path)
+            .arg("--seeds")
+            .arg(&seeds)
+            .args(["--robot", "epuck2"])
+            .env("RUST_LOG", "off")
+            .output()
+            .unwrap()
+    })
+    .await
+    .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("--robot epuck1"), "{stderr}");
+}

@@ -1201,4 +1201,96 @@ mod tests {
         // Not a multiple of 64 ms (e.g. --speed 10): no alignment.
         assert_eq!(aligned_start(o, o + ms(100), ms(100)), o + ms(100));
     }
+
+    #[tokio::test(start_paused = true)]
+    async fn a_spent_reconnect_budget_ends_the_daemon_with_exit_status_2() {
+        let robot = FakeRobot {
+            fail_sense_at: Some(3),
+            reconnect_failures: 100,
+            ..FakeRobot::default()
+        };
+        let log = robot.log.clone();
+        let (_tx, mut rx) = mpsc::unbounded_channel();
+        let mut s = settings(None, None);
+        s.reconnect_attempts = 4;
+        let mut d = daemon(
+            s,
+            pilot(None),
+            robot,
+            RunStarts::Manual { out_of_view: None },
+        );
+        let e = d.run(&mut rx).await.unwrap_err();
+        assert!(
+            matches!(e, DaemonError::LinkGaveUp { attempts: 4, .. }),
+            "{e}"
+        );
+        assert_eq!(e.exit_code(), 2);
+        let log = log.lock().unwrap();
+        assert_eq!(
+            log.iter().filter(|w| **w == Wire::Reconnect(false)).count(),
+            4
+        );
+        // Even so, the final stop is attempted.
+        assert_eq!(log.last(), Some(&Wire::Close));
+    }
+
+    #[tokio::test(start_paused = true)]
+    async fn a_permanent_fault_is_not_retried() {
+        let (_tx, mut rx) = mpsc::unbounded_channel();
+        let s = settings(None, None);
+        let r: Result<Option<FakeRobot>, _> = connect(
+            || async { Err(LinkFault::permanent("wrong robot")) },
+            &s,
+            &mut rx,
+            &Notifier::disabled(),
+        )
+        .await;
+        let Err(e) = r else { panic!("connected") };
+        assert_eq!(e.exit_code(), 1);
+        let mut tries = 0;
+        let mut s = settings(None, None);
+        s.reconnect_attempts = 3;
+        let r: Result<Option<FakeRobot>, _> = connect(
+            || {
+                tries += 1;
+                async { Err(LinkFault::new("robot off")) }
+            },
+            &s,
+            &mut rx,
+            &Notifier::disabled(),
+        )
+        .await;
+        let Err(e) = r else { panic!("connected") };
+        assert_eq!(e.exit_code(), 2);
+        assert_eq!(tries, 3);
+    }
+
+    #[tokio::test(start_paused = true)]
+    async fn missed_ticks_count_every_tick_spent_recovering() {
+        // Sense 30 fails; two reconnects fail (backoff 250 + 500 ms), the third works.
+        let robot = FakeRobot {
+            fail_sense_at: Some(30),
+            reconnect_failures: 2,
+            ..FakeRobot::default()
+        };
+        let (tx, mut rx) = mpsc::unbounded_channel();
+        let mut d = daemon(
+            settings(None, None),
+            pilot(None),
+            robot,
+            RunStarts::Manual { out_of_view: None },
+        );
+        let h = tokio::spawn(async move { d.run(&mut rx).await });
+        tokio::time::sleep(Duration::from_secs(20)).await;
+        tx.send(Control::Shutdown).unwrap();
+        let report = h.await.unwrap().unwrap();
+        let down = report.link_down;
+        assert!(down >= Duration::from_millis(750), "{down:?}");
+        let expected = 1 + (down.as_nanos() / Duration::from_millis(192).as_nanos()) as u64;
+        assert_eq!(report.missed_ticks, expected, "link down {down:?}");
+        assert!(report.missed_ticks >= 4);
+        let s = &report.summaries[0];
+        assert_eq!(s.missed_ticks, report.missed_ticks);
+        assert!((s.link_down_s - down.as_secs_f64()).abs() < 1e-9);
+    }
 }

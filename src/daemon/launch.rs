@@ -199,22 +199,6 @@ pub async fn run(
         Pace::Speed(x) => x,
         Pace::Fast => 1.0,
     };
-    let pilot = AnyPilot::build(config, d.system, &d.seeds, d.seed)?;
-    let resumed = match &d.state {
-        Some(p) => state::load(p, d.system)?,
-        None => None,
-    };
-    let runs_completed = resumed.as_ref().map_or(0, |s| s.runs_completed);
-    // Check that the state fits the controller before the robot is touched.
-    if let (Some(st), Some(path)) = (&resumed, &d.state) {
-        let mut probe = pilot.clone();
-        probe
-            .restore(st.controller.clone())
-            .map_err(|message| LaunchError::Resume {
-                path: path.clone(),
-                message,
-            })?;
-    }
     if let Some(p) = &d.state {
         crate::atomic::check_writable(p).map_err(|source| LaunchError::NotWritable {
             path: p.clone(),
@@ -245,6 +229,22 @@ pub async fn run(
             }
         }
         Endpoint::Sim => {}
+    }
+    let pilot = AnyPilot::build(config, d.system, &d.seeds, d.seed)?;
+    let resumed = match &d.state {
+        Some(p) => state::load(p, d.system)?,
+        None => None,
+    };
+    let runs_completed = resumed.as_ref().map_or(0, |s| s.runs_completed);
+    // Check that the state fits the controller before the robot is touched.
+    if let (Some(st), Some(path)) = (&resumed, &d.state) {
+        let mut probe = pilot.clone();
+        probe
+            .restore(st.controller.clone())
+            .map_err(|message| LaunchError::Resume {
+                path: path.clone(),
+                message,
+            })?;
     }
     let telemetry = match &d.telemetry {
         Some(p) => Telemetry::open(p).map_err(|source| LaunchError::Telemetry {
