@@ -212,6 +212,64 @@ impl AisConfig {
         if self.idiotope_period == 0 {
             return Err("ais.idiotope_period must be ≥ 1".into());
         }
+        // Allowed intervals of every constant (the error names the key and the interval).
+        let inf = f64::INFINITY;
+        let ranges = [
+            ("phi", self.phi, 0.0, inf, false),
+            ("rho", self.rho, 0.0, inf, true),
+            (
+                "concentration_scale",
+                self.concentration_scale,
+                0.0,
+                inf,
+                false,
+            ),
+            ("b", self.b, 0.0, inf, true),
+            ("k1", self.k1, 0.0, inf, true),
+            ("k2", self.k2, 0.0, inf, true),
+            ("k3", self.k3, 0.0, 1.0, true),
+            ("clone_floor", self.clone_floor, 0.0, inf, true),
+            ("p_min", self.p_min, 0.0, 1.0, true),
+            ("p_max", self.p_max, 0.0, 1.0, true),
+            (
+                "random_p_min",
+                self.random_p_min,
+                self.p_min,
+                self.p_max,
+                true,
+            ),
+            (
+                "random_p_max",
+                self.random_p_max,
+                self.p_min,
+                self.p_max,
+                true,
+            ),
+            ("penalty_idiotypic", self.penalty_idiotypic, 0.0, inf, true),
+            ("penalty_rl", self.penalty_rl, 0.0, inf, true),
+            (
+                "replace_below",
+                self.replace_below,
+                self.p_min,
+                self.p_max,
+                true,
+            ),
+        ];
+        for (k, v, lo, hi, closed) in ranges {
+            let ok = (if closed { v >= lo } else { v > lo }) && v <= hi;
+            if !ok {
+                let open = if closed { '[' } else { '(' };
+                let close = if hi.is_infinite() { ')' } else { ']' };
+                let hi = if hi.is_infinite() {
+                    "∞".to_string()
+                } else {
+                    hi.to_string()
+                };
+                return Err(format!(
+                    "ais.{k} = {v} is outside its allowed interval {open}{lo}, {hi}{close}"
+                ));
+            }
+        }
         Ok(())
     }
 

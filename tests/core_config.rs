@@ -89,3 +89,33 @@ mod props {
         }
     }
 }
+
+/// Knobs out of their allowed interval are refused, and the error gives the interval
+/// (`ais.k1 = -5` was accepted before).
+#[test]
+fn out_of_range_knobs_are_refused_with_their_interval() {
+    for (text, needles) in [
+        ("[ais]\nk1 = -5.0\n", vec!["ais.k1 = -5", "[0, ∞)"]),
+        ("[ais]\nk3 = 1.5\n", vec!["ais.k3 = 1.5", "[0, 1]"]),
+        ("[ais]\np_max = 2.0\n", vec!["ais.p_max = 2", "[0, 1]"]),
+        (
+            "[ais]\nconcentration_scale = 0.0\n",
+            vec!["concentration_scale", "(0, ∞)"],
+        ),
+        (
+            "[daemon]\ntransport = \"sim\"\nperiod_ms = 5\n",
+            vec!["period_ms", "10..=10000"],
+        ),
+    ] {
+        let e = Config::from_toml_str(text, "t.toml")
+            .map(|c| c.daemon.validate().map_err(|e| e.to_string()))
+            .map_err(|e| e.to_string());
+        let msg = match e {
+            Err(m) | Ok(Err(m)) => m,
+            Ok(Ok(())) => panic!("{text:?} accepted"),
+        };
+        for n in needles {
+            assert!(msg.contains(n), "{n:?} not in {msg:?}");
+        }
+    }
+}

@@ -84,7 +84,9 @@ fn config(dir: &std::path::Path) -> Config {
 #[tokio::test(start_paused = true)]
 async fn fault_soak_stop_is_first_on_every_connect_and_last_at_exit() {
     let dir = tempfile::tempdir().unwrap();
-    let cfg = config(dir.path());
+    let mut cfg = config(dir.path());
+    let telemetry = dir.path().join("telemetry.jsonl");
+    cfg.daemon.telemetry = Some(telemetry.clone());
     let conns: Conns = Arc::default();
     let (tx, mut rx) = mpsc::unbounded_channel();
     let c = conns.clone();
@@ -112,8 +114,10 @@ async fn fault_soak_stop_is_first_on_every_connect_and_last_at_exit() {
 
     let conns = conns.lock().unwrap();
     let mut open_to_stop = Duration::ZERO;
-    let mut down_to_stop = Duration::ZERO;
-    let mut prev_end: Option<Instant> = None;
+    // Per fault of the previous connection: its last byte → the stop on the next one.
+    let mut down_to_stop = [Duration::ZERO; 3];
+    let mut prev: Option<(Fault, Instant)> = None;
+    let t0 = lock(&conns[0].1).received[0].at;
     let mut counts = [0usize; 3];
     for (i, (fault, log)) in conns.iter().enumerate() {
         let w = lock(log);
@@ -127,17 +131,28 @@ async fn fault_soak_stop_is_first_on_every_connect_and_last_at_exit() {
         let opened = w.received[0].at;
         let stop = first_stop_at(RobotModel::Epuck1, &w).expect("a stop");
         open_to_stop = open_to_stop.max(stop - opened);
-        if let Some(end) = prev_end {
-            down_to_stop = down_to_stop.max(stop.saturating_duration_since(end));
+        if std::env::var_os("SOAK_TRACE").is_some() {
+            eprintln!(
+                "conn {i} {fault:?} opened={:.3} stop={:.3} last={:.3} bytes={}",
+                (opened - t0).as_secs_f64(),
+                (stop - t0).as_secs_f64(),
+                (w.received.last().unwrap().at - t0).as_secs_f64(),
+                bytes.len()
+            );
         }
-        prev_end = w.received.last().map(|c| c.at);
+        if let Some((f, end)) = prev {
+            let d = &mut down_to_stop[f as usize];
+            *d = (*d).max(stop.saturating_duration_since(end));
+        }
+        prev = w.received.last().map(|c| (*fault, c.at));
     }
     let (_, last) = conns.last().unwrap();
     stop_is_last(RobotModel::Epuck1, &lock(last).bytes()).expect("the stop is last at exit");
     let link_down: f64 = report.summaries.iter().map(|s| s.link_down_s).sum();
     println!(
         "connections={} disconnects={} corruptions={} freezes={} link_faults={} \
-         max_connect_to_stop_ms={:.1} max_previous_link_end_to_stop_ms={:.1} \
+         max_connect_to_stop_ms={:.1} max_link_end_to_stop_ms_after_disconnect={:.1} \
+         max_link_end_to_stop_ms_after_corruption={:.1} max_link_end_to_stop_ms_after_freeze={:.1} \
          missed_ticks={} link_down_s={link_down:.1} exit_after_sigterm_ms={:.1}",
         conns.len(),
         counts[0],
@@ -145,11 +160,29 @@ async fn fault_soak_stop_is_first_on_every_connect_and_last_at_exit() {
         counts[2],
         report.link_faults,
         open_to_stop.as_secs_f64() * 1e3,
-        down_to_stop.as_secs_f64() * 1e3,
+        down_to_stop[0].as_secs_f64() * 1e3,
+        down_to_stop[1].as_secs_f64() * 1e3,
+        down_to_stop[2].as_secs_f64() * 1e3,
         report.missed_ticks,
         exit_after.as_secs_f64() * 1e3,
     );
     assert!(conns.len() > FAULTS);
+    // Through all of it, the learned numbers stay finite (NaN was written as null).
+    let text = std::fs::read_to_string(&telemetry).unwrap();
+    for (i, l) in text.lines().enumerate() {
+        let v: serde_json::Value = serde_json::from_str(l).unwrap();
+        if v["kind"] == "cycle" {
+            for k in ["p", "concentration"] {
+                assert!(
+                    v[k].as_array()
+                        .is_some_and(|a| a.iter().all(|x| x.is_f64())),
+                    "telemetry line {}: {k} = {}",
+                    i + 1,
+                    v[k]
+                );
+            }
+        }
+    }
     assert!(
         open_to_stop <= CYCLE,
         "a stop came {open_to_stop:?} after its connection opened"

@@ -381,24 +381,36 @@ impl DaemonConfig {
         if !(self.max_run_time_s.is_finite() && self.max_run_time_s > 0.0) {
             return Err(invalid(
                 "max_run_time_s",
-                format!("{} is not a positive time", self.max_run_time_s),
+                format!(
+                    "{} is outside its allowed interval (0, ∞) s",
+                    self.max_run_time_s
+                ),
             ));
         }
         if self.max_collisions == 0 {
-            return Err(invalid("max_collisions", "must be at least 1"));
+            return Err(invalid(
+                "max_collisions",
+                "0 is outside its allowed interval 1..=4294967295",
+            ));
         }
         if !(self.rho.is_finite() && self.rho >= 0.0) {
-            return Err(invalid("rho", format!("{} is not ≥ 0", self.rho)));
+            return Err(invalid(
+                "rho",
+                format!("{} is outside its allowed interval [0, ∞)", self.rho),
+            ));
         }
         if self.runs == Some(0) {
-            return Err(invalid("runs", "must be at least 1"));
+            return Err(invalid(
+                "runs",
+                "0 is outside its allowed interval 1..=4294967295",
+            ));
         }
         if let Some(s) = self.out_of_view_next_run_s
             && !(s.is_finite() && s > 0.0)
         {
             return Err(invalid(
                 "out_of_view_next_run_s",
-                format!("{s} is not a positive time"),
+                format!("{s} is outside its allowed interval (0, ∞) s"),
             ));
         }
         if self.reconnect_backoff_min_ms == 0
@@ -406,7 +418,10 @@ impl DaemonConfig {
         {
             return Err(invalid(
                 "reconnect_backoff_max_ms",
-                "need 0 < reconnect_backoff_min_ms <= reconnect_backoff_max_ms",
+                format!(
+                    "need 0 < reconnect_backoff_min_ms ({}) <= reconnect_backoff_max_ms ({})",
+                    self.reconnect_backoff_min_ms, self.reconnect_backoff_max_ms
+                ),
             ));
         }
         Ok(())

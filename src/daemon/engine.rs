@@ -364,11 +364,18 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
         let Some(path) = self.settings.state_path.clone() else {
             return Ok(());
         };
+        let snapshot = self
+            .pilot
+            .snapshot()
+            .map_err(|message| StateError::NotFinite {
+                path: path.clone(),
+                message,
+            })?;
         let s = LearnedState::new(
             self.settings.system,
             self.next_run - 1,
             self.totals.clone(),
-            self.pilot.snapshot(),
+            snapshot,
         );
         state::save(&path, &s)
     }
@@ -886,6 +893,7 @@ mod tests {
     /// Finds the target after `find_after` steps in each run; "learns" a counter.
     struct FakePilot {
         find_after: Option<u64>,
+        poisoned: bool,
         steps_in_run: u64,
         learned: u64,
         runs_begun: u32,
@@ -916,8 +924,11 @@ mod tests {
             self.steps_in_run = 0;
             self.runs_begun += 1;
         }
-        fn snapshot(&self) -> serde_json::Value {
-            serde_json::json!({ "learned": self.learned })
+        fn snapshot(&self) -> Result<serde_json::Value, String> {
+            if self.poisoned {
+                return Err("learned = NaN".into());
+            }
+            Ok(serde_json::json!({ "learned": self.learned }))
         }
         fn restore(&mut self, state: serde_json::Value) -> Result<(), String> {
             self.learned = state["learned"].as_u64().ok_or("no learned")?;
@@ -959,6 +970,7 @@ mod tests {
     fn pilot(find_after: Option<u64>) -> FakePilot {
         FakePilot {
             find_after,
+            poisoned: false,
             steps_in_run: 0,
             learned: 0,
             runs_begun: 0,
@@ -1292,5 +1304,29 @@ mod tests {
         let s = &report.summaries[0];
         assert_eq!(s.missed_ticks, report.missed_ticks);
         assert!((s.link_down_s - down.as_secs_f64()).abs() < 1e-9);
+    }
+
+    #[tokio::test(start_paused = true)]
+    async fn a_non_finite_state_is_never_saved_and_the_old_file_is_kept() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("state.json");
+        std::fs::write(&path, "previous").unwrap();
+        let (_tx, mut rx) = mpsc::unbounded_channel();
+        let mut p = pilot(Some(5));
+        p.poisoned = true;
+        let mut d = daemon(
+            settings(Some(2), Some(path.clone())),
+            p,
+            FakeRobot::default(),
+            RunStarts::Automatic(Box::new(FakeArena {
+                start: Instant::now(),
+                nexts: Arc::default(),
+            })),
+        );
+        // Both runs still happen (saving after run 1 fails and is logged), and the exit
+        // reports the refused save.
+        let e = d.run(&mut rx).await.unwrap_err();
+        assert!(e.to_string().contains("not a finite number"), "{e}");
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), "previous");
     }
 }

@@ -107,8 +107,10 @@ pub trait Pilot {
     /// A new run begins: reset per-run state (stop test, counters of the current run),
     /// keeping what the network has learned.
     fn begin_run(&mut self);
-    /// The learned state, serialised (`null` when there is none).
-    fn snapshot(&self) -> serde_json::Value;
+    /// The learned state, serialised (`null` when there is none); `Err` naming the value
+    /// when it holds a non-finite number (JSON would turn it into `null`, which the next
+    /// start refuses: the daemon keeps the previous file instead).
+    fn snapshot(&self) -> Result<serde_json::Value, String>;
     /// Restore a learned state produced by [`Pilot::snapshot`].
     fn restore(&mut self, state: serde_json::Value) -> Result<(), String>;
 }

@@ -82,8 +82,20 @@ impl Pilot for AisPilot {
     fn begin_run(&mut self) {
         self.ctl.begin_run();
     }
-    fn snapshot(&self) -> serde_json::Value {
-        serde_json::to_value(self.ctl.network().snapshot()).unwrap_or(serde_json::Value::Null)
+    fn snapshot(&self) -> Result<serde_json::Value, String> {
+        let snap = self.ctl.network().snapshot();
+        let rows = |name: &str, m: &[Vec<f64>]| -> Result<(), String> {
+            for (i, r) in m.iter().enumerate() {
+                if let Some((j, x)) = r.iter().enumerate().find(|(_, x)| !x.is_finite()) {
+                    return Err(format!("controller.{name}[{i}][{j}] = {x}"));
+                }
+            }
+            Ok(())
+        };
+        rows("paratope", &snap.paratope)?;
+        rows("clones", &snap.clones)?;
+        rows("initial_means", std::slice::from_ref(&snap.initial_means))?;
+        serde_json::to_value(snap).map_err(|e| format!("controller: {e}"))
     }
     fn restore(&mut self, state: serde_json::Value) -> Result<(), String> {
         let snap: NetworkSnapshot =
@@ -131,8 +143,8 @@ impl Pilot for HdcPilot {
     fn begin_run(&mut self) {
         self.ctl.begin_run();
     }
-    fn snapshot(&self) -> serde_json::Value {
-        serde_json::Value::Null
+    fn snapshot(&self) -> Result<serde_json::Value, String> {
+        Ok(serde_json::Value::Null)
     }
     fn restore(&mut self, _state: serde_json::Value) -> Result<(), String> {
         Ok(())
@@ -213,7 +225,7 @@ impl Pilot for AnyPilot {
     fn begin_run(&mut self) {
         self.inner().begin_run();
     }
-    fn snapshot(&self) -> serde_json::Value {
+    fn snapshot(&self) -> Result<serde_json::Value, String> {
         self.inner_ref().snapshot()
     }
     fn restore(&mut self, state: serde_json::Value) -> Result<(), String> {

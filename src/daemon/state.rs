@@ -54,6 +54,14 @@ impl LearnedState {
 /// A state file that cannot be read, parsed or written.
 #[derive(Debug, thiserror::Error)]
 pub enum StateError {
+    /// The state holds a non-finite number: not written, the previous file is kept.
+    #[error("{path}: not saved (the previous file is kept): {message} is not a finite number")]
+    NotFinite {
+        /// The file.
+        path: PathBuf,
+        /// Which value.
+        message: String,
+    },
     /// I/O on the file.
     #[error("{path}: {source}")]
     Io {
