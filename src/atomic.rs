@@ -159,20 +159,101 @@ mod tests {
 
     #[cfg(unix)]
     #[test]
-    fn new_files_are_world_readable_and_existing_modes_kept() {
+    fn new_files_follow_the_umask_and_existing_modes_are_kept() {
         use std::os::unix::fs::PermissionsExt;
         let dir = tempfile::tempdir().unwrap();
+        // What the umask makes of a plain new file.
+        let plain = dir.path().join("plain");
+        fs::File::create(&plain).unwrap();
+        let umasked = fs::metadata(&plain).unwrap().permissions().mode() & 0o777;
         let p = dir.path().join("seeds.json");
         write(&p, b"{}").unwrap();
         assert_eq!(
             fs::metadata(&p).unwrap().permissions().mode() & 0o777,
-            0o644
+            umasked
         );
-        fs::set_permissions(&p, fs::Permissions::from_mode(0o600)).unwrap();
+        fs::set_permissions(&p, fs::Permissions::from_mode(0o640)).unwrap();
         write(&p, b"{}").unwrap();
         assert_eq!(
             fs::metadata(&p).unwrap().permissions().mode() & 0o777,
-            0o600
+            0o640
+        );
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn a_symlinked_file_is_written_through_the_link() {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::create_dir(dir.path().join("real")).unwrap();
+        let target = dir.path().join("real/state.json");
+        write(&target, b"old").unwrap();
+        let link = dir.path().join("state.json");
+        std::os::unix::fs::symlink("real/state.json", &link).unwrap();
+        write(&link, b"new").unwrap();
+        assert!(
+            fs::symlink_metadata(&link)
+                .unwrap()
+                .file_type()
+                .is_symlink()
+        );
+        assert_eq!(fs::read(&target).unwrap(), b"new");
+        // A dangling link gets its target created.
+        let dangling = dir.path().join("dangling.json");
+        std::os::unix::fs::symlink("real/new.json", &dangling).unwrap();
+        write(&dangling, b"x").unwrap();
+        assert_eq!(fs::read(dir.path().join("real/new.json")).unwrap(), b"x");
+        assert!(
+            fs::symlink_metadata(&dangling)
+                .unwrap()
+                .file_type()
+                .is_symlink()
+        );
+    }
+
+    #[test]
+    fn own_stale_temp_files_are_cleaned_and_nothing_else() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("state.json");
+        let old = std::time::SystemTime::now() - STALE_AFTER * 2;
+        let mk = |name: &str, t: std::time::SystemTime| {
+            let f = fs::File::create(dir.path().join(name)).unwrap();
+            f.set_modified(t).unwrap();
+        };
+        mk(".state.json.a1b2c3.epuckd-tmp", old); // ours, left by a kill
+        mk(
+            ".state.json.d4e5f6.epuckd-tmp",
+            std::time::SystemTime::now(),
+        ); // ours, in use?
+        mk(".other.json.a1b2c3.epuckd-tmp", old); // another file's
+        mk(".tmpXYZ", old); // not ours at all
+        write(&p, b"{}").unwrap();
+        let mut names: Vec<String> = fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        names.sort();
+        assert_eq!(
+            names,
+            [
+                ".other.json.a1b2c3.epuckd-tmp",
+                ".state.json.d4e5f6.epuckd-tmp",
+                ".tmpXYZ",
+                "state.json"
+            ]
+        );
+    }
+
+    #[test]
+    fn writability_is_checked_without_changing_anything() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("state.json");
+        check_writable(&p).unwrap();
+        assert!(!p.exists());
+        assert_eq!(fs::read_dir(dir.path()).unwrap().count(), 0);
+        assert!(check_writable(&dir.path().join("no/such/dir/state.json")).is_err());
+        assert!(
+            check_writable(dir.path()).is_err(),
+            "a directory is not a state file"
         );
     }
 

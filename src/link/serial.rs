@@ -363,4 +363,60 @@ mod tests {
         client.read_exact(&mut got).await.unwrap();
         assert_eq!(&got, b"v,1\r\n");
     }
+
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn the_pty_guard_removes_only_its_own_link() {
+        let dir = tempfile::tempdir().unwrap();
+        let link = dir.path().join("robot");
+        let (pty, _s) = Pty::create(&link).unwrap();
+        drop(pty);
+        assert!(
+            std::fs::symlink_metadata(&link).is_err(),
+            "our link is removed"
+        );
+        // Someone else's link (or a newer pty's) at the same path stays.
+        let (pty, _s) = Pty::create(&link).unwrap();
+        std::fs::remove_file(&link).unwrap();
+        std::os::unix::fs::symlink("/dev/null", &link).unwrap();
+        drop(pty);
+        assert_eq!(std::fs::read_link(&link).unwrap(), Path::new("/dev/null"));
+        // A regular file there is never replaced.
+        std::fs::remove_file(&link).unwrap();
+        std::fs::write(&link, "data").unwrap();
+        assert!(Pty::create(&link).is_err());
+        assert_eq!(std::fs::read_to_string(&link).unwrap(), "data");
+    }
+
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn flush_returns_once_the_bytes_are_on_the_device() {
+        let dir = tempfile::tempdir().unwrap();
+        let link = dir.path().join("robot");
+        let (_pty, mut robot) = Pty::create(&link).unwrap();
+        let mut client = open(link.clone(), BAUD).await.unwrap();
+        client.write_all(&[0xBC, 0, 0, 0, 0, 0]).await.unwrap();
+        client.flush().await.unwrap();
+        assert_eq!(client.pending(), 0, "flush waited for the writer thread");
+        let mut got = [0u8; 6];
+        robot.read_exact(&mut got).await.unwrap();
+        assert_eq!(got, [0xBC, 0, 0, 0, 0, 0]);
+    }
+
+    #[test]
+    fn missing_and_non_serial_paths_are_explained() {
+        let e = check_device(Path::new("/does/not/exist")).unwrap_err();
+        assert!(
+            e.contains("/does/not/exist") && e.contains("rfcomm bind"),
+            "{e}"
+        );
+        let dir = tempfile::tempdir().unwrap();
+        let f = dir.path().join("file");
+        std::fs::write(&f, "x").unwrap();
+        assert!(
+            check_device(&f)
+                .unwrap_err()
+                .contains("not a serial device")
+        );
+        assert!(check_device(dir.path()).unwrap_err().contains("directory"));
+        check_device(Path::new("/dev/null")).unwrap();
+    }
 }
