@@ -14,7 +14,7 @@ mod daemon_support;
 mod link_support;
 
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::{Command, Stdio};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
@@ -35,15 +35,6 @@ const RECONNECT_SPAN: Duration = Duration::from_millis(1500);
 /// daemon writes before that goes down the dying link (as on a Bluetooth link that drops
 /// with a stop in flight) and proves nothing either way.
 const RECONNECT_FROM: Duration = Duration::from_millis(30);
-
-struct Reaper(Child);
-
-impl Drop for Reaper {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
 
 #[derive(Debug)]
 struct RunResult {
@@ -79,7 +70,7 @@ async fn one_run(k: usize, dir: PathBuf, seeds: PathBuf) -> RunResult {
     let (pty, stream) = Pty::create(&path).expect("create a pty");
     let (log, robot) = serve(stream, fw.clone());
     let err_path = dir.join(format!("stderr{k}.txt"));
-    let mut daemon = Reaper(
+    let mut daemon = link_support::Child(
         Command::new(BIN)
             .arg("--port")
             .arg(&path)

@@ -14,14 +14,11 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
 
-const STOP: [u8; 6] = [0xBC, 0, 0, 0, 0, 0];
-const CYCLE_IN: u64 = 109;
+mod link_support;
 
-fn body() -> SharedBody<PlainBody> {
-    let mut b = PlainBody::new().with_pose(0.42, 0.0, 0.0);
-    b.target = (0.46, 0.0);
-    SharedBody::new(b)
-}
+use link_support::{EPUCK1_STOP_TERMINATED as STOP, body};
+
+const CYCLE_IN: u64 = 109;
 
 /// A connector to a virtual e-puck1 whose first connection gets `faults` on the bytes the
 /// robot sends; every connection's session-side bytes are recorded.

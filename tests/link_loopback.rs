@@ -7,12 +7,9 @@ use epuckd::link::{LinkConfig, Session};
 use epuckd::proto::Protocol;
 use epuckd::virtual_robot::{self, Options, PlainBody, SharedBody, VirtualRobot};
 
-/// A robot 4 cm from the wall ahead, with the target post between it and the wall.
-fn body() -> SharedBody<PlainBody> {
-    let mut b = PlainBody::new().with_pose(0.42, 0.0, 0.0);
-    b.target = (0.46, 0.0);
-    SharedBody::new(b)
-}
+mod link_support;
+
+use link_support::body;
 
 fn robot(
     body: &SharedBody<PlainBody>,

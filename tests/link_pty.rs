@@ -1,15 +1,17 @@
 //! The serial link through a real pseudo-terminal to the virtual robot: in-process, and
 //! through the `epuckd virtual-robot` binary. Real time, short drains.
 
-use std::io::{BufRead, BufReader};
-use std::process::{Command, Stdio};
 use std::time::Duration;
 
+mod link_support;
+
 use epuckd::frame::{RobotModel, SensorRequest, WheelCommand};
+
 use epuckd::link::serial::Pty;
 use epuckd::link::{LinkConfig, Session, Transport};
 use epuckd::proto::Protocol;
 use epuckd::virtual_robot::{Options, PlainBody, SharedBody, VirtualRobot};
+use link_support::start_virtual_robot as start;
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn session_over_a_real_pty() {
@@ -61,33 +63,6 @@ async fn session_over_a_real_pty() {
     s.close().await.unwrap();
     served.abort();
     drop(pty);
-}
-
-/// Kills the child on drop.
-struct Child(std::process::Child);
-impl Drop for Child {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
-/// Start `epuckd virtual-robot ARGS` and return it with its first stdout line.
-fn start(args: &[&str]) -> (Child, String) {
-    let mut c = Child(
-        Command::new(env!("CARGO_BIN_EXE_epuckd"))
-            .arg("virtual-robot")
-            .args(args)
-            .stdout(Stdio::piped())
-            .stderr(Stdio::inherit())
-            .spawn()
-            .unwrap(),
-    );
-    let mut line = String::new();
-    BufReader::new(c.0.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    (c, line)
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

@@ -2,6 +2,8 @@
 
 use std::time::Duration;
 
+mod link_support;
+
 use epuckd::frame::{RobotModel, SensorRequest, WheelCommand};
 use epuckd::link::impair::Impairment;
 use epuckd::link::{LinkConfig, Session, Transport};
@@ -60,38 +62,16 @@ async fn wifi_session_over_tcp_with_reconnect() {
     server.abort();
 }
 
-/// Kills the child on drop.
-struct Child(std::process::Child);
-impl Drop for Child {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_cli_serves_wifi_on_tcp() {
-    use std::io::{BufRead, BufReader};
-    use std::process::{Command, Stdio};
-    let mut c = Child(
-        Command::new(env!("CARGO_BIN_EXE_epuckd"))
-            .args([
-                "virtual-robot",
-                "--robot",
-                "epuck2",
-                "--listen",
-                "tcp:127.0.0.1:0",
-                "--world",
-                "world3",
-            ])
-            .stdout(Stdio::piped())
-            .spawn()
-            .unwrap(),
-    );
-    let mut line = String::new();
-    BufReader::new(c.0.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
+    let (_c, line) = link_support::start_virtual_robot(&[
+        "--robot",
+        "epuck2",
+        "--listen",
+        "tcp:127.0.0.1:0",
+        "--world",
+        "world3",
+    ]);
     let addr = line.trim().rsplit("tcp:").next().unwrap().to_string();
     assert!(addr.starts_with("127.0.0.1:"), "{line}");
     for _ in 0..2 {

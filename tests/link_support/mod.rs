@@ -354,3 +354,36 @@ pub fn epuck1_banner() -> Vec<String> {
         epuckd::virtual_robot::firmware::HW_VERSION.to_string(),
     ]
 }
+
+/// The e-puck1 stop as the session sends it last: `-'D'` 0, 0 and the batch's 0x00.
+pub const EPUCK1_STOP_TERMINATED: [u8; 6] = [0xBC, 0, 0, 0, 0, 0];
+
+/// A child process killed (and reaped) when the test ends, however it ends.
+pub struct Child(pub std::process::Child);
+
+impl Drop for Child {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+/// Start `epuckd virtual-robot ARGS` and return it with its first stdout line (where it
+/// listens).
+pub fn start_virtual_robot(args: &[&str]) -> (Child, String) {
+    use std::io::BufRead;
+    let mut c = Child(
+        std::process::Command::new(env!("CARGO_BIN_EXE_epuckd"))
+            .arg("virtual-robot")
+            .args(args)
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::inherit())
+            .spawn()
+            .expect("start epuckd virtual-robot"),
+    );
+    let mut line = String::new();
+    if let Some(out) = c.0.stdout.take() {
+        let _ = std::io::BufReader::new(out).read_line(&mut line);
+    }
+    (c, line)
+}
