@@ -147,7 +147,7 @@ async fn one_run(k: usize, dir: PathBuf, seeds: PathBuf) -> RunResult {
         problem = Some(format!("exit {exit:?}"));
     }
     if !stderr.contains("final stop on the wire") {
-        problem.get_or_insert(format!("no 'final stop on the wire' in the log"));
+        problem.get_or_insert("no 'final stop on the wire' in the log".to_string());
     }
     // The connection that saw bytes last must end with the stop.
     let last = logs
