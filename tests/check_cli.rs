@@ -151,7 +151,7 @@ fn the_wrong_robot_type_fails_with_a_hint() {
     );
     assert_eq!(out.status.code(), Some(1), "{text}");
     assert!(
-        text.contains("the banner says epuck1, but --robot epuck2; use --robot epuck1"),
+        text.contains("which is an e-puck1") && text.contains("use --robot epuck1"),
         "{text}"
     );
 }
@@ -162,7 +162,10 @@ fn a_greyscale_camera_fails() {
     let (_robot, pty) = pty_robot(dir.path(), &["--grey-camera"]);
     let (out, text) = check(dir.path(), &["--port", pty.to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(1), "{text}");
-    assert!(text.contains("greyscale only"), "{text}");
+    assert!(
+        text.contains("greyscale") && text.contains("cannot deliver the configured grid"),
+        "{text}"
+    );
 }
 
 #[test]

@@ -2,6 +2,8 @@
 
 use std::time::Duration;
 
+mod link_support;
+
 use epuckd::frame::{RobotModel, SensorRequest, WheelCommand};
 use epuckd::link::impair::Impairment;
 use epuckd::link::{LinkConfig, Session, Transport};
@@ -60,38 +62,16 @@ async fn wifi_session_over_tcp_with_reconnect() {
     server.abort();
 }
 
-/// Kills the child on drop.
-struct Child(std::process::Child);
-impl Drop for Child {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_cli_serves_wifi_on_tcp() {
-    use std::io::{BufRead, BufReader};
-    use std::process::{Command, Stdio};
-    let mut c = Child(
-        Command::new(env!("CARGO_BIN_EXE_epuckd"))
-            .args([
-                "virtual-robot",
-                "--robot",
-                "epuck2",
-                "--listen",
-                "tcp:127.0.0.1:0",
-                "--world",
-                "world3",
-            ])
-            .stdout(Stdio::piped())
-            .spawn()
-            .unwrap(),
-    );
-    let mut line = String::new();
-    BufReader::new(c.0.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
+    let (_c, line) = link_support::start_virtual_robot(&[
+        "--robot",
+        "epuck2",
+        "--listen",
+        "tcp:127.0.0.1:0",
+        "--world",
+        "world3",
+    ]);
     let addr = line.trim().rsplit("tcp:").next().unwrap().to_string();
     assert!(addr.starts_with("127.0.0.1:"), "{line}");
     for _ in 0..2 {
@@ -109,4 +89,55 @@ async fn the_cli_serves_wifi_on_tcp() {
         s.actuate(WheelCommand::speeds(200, 200)).await.unwrap();
         s.close().await.unwrap();
     }
+}
+
+/// A TCP client that connects and then sends nothing is dropped after the idle timeout
+/// (it held the virtual robot forever before), and the next client is served.
+#[tokio::test(start_paused = true)]
+async fn an_idle_tcp_client_is_dropped_and_the_next_one_served() {
+    use epuckd::link::Impairment;
+    use epuckd::virtual_robot::{Options, PlainBody, VirtualRobot, listen};
+    use tokio::io::{AsyncReadExt, AsyncWriteExt};
+    let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let addr = listener.local_addr().unwrap();
+    let mut robot = VirtualRobot::new(
+        PlainBody::new(),
+        epuckd::frame::RobotModel::Epuck2,
+        epuckd::proto::Protocol::Wifi,
+        Options {
+            idle_timeout: Some(std::time::Duration::from_secs(5)),
+            ..Options::default()
+        },
+    );
+    let clients = std::sync::Arc::new(std::sync::Mutex::new(0u32));
+    let c = clients.clone();
+    tokio::spawn(async move {
+        let _ = listen::serve_tcp(&mut robot, listener, &Impairment::default(), |_| {
+            *c.lock().unwrap() += 1;
+        })
+        .await;
+    });
+    let mut idle = tokio::net::TcpStream::connect(addr).await.unwrap();
+    tokio::time::sleep(std::time::Duration::from_secs(6)).await;
+    // The robot closed the idle connection.
+    let mut b = [0u8; 16];
+    let n = tokio::time::timeout(std::time::Duration::from_secs(1), idle.read(&mut b))
+        .await
+        .expect("the robot closed the idle client")
+        .unwrap_or(0);
+    assert_eq!(n, 0);
+    // A new client is accepted and answered (a zero-speed command, request 0 → 0x03).
+    let mut next = tokio::net::TcpStream::connect(addr).await.unwrap();
+    let mut cmd = bytes::BytesMut::new();
+    use tokio_util::codec::Encoder;
+    epuckd::proto::wifi::WifiCodec::new()
+        .encode(epuckd::proto::wifi::WifiCommand::STOP, &mut cmd)
+        .unwrap();
+    next.write_all(&cmd).await.unwrap();
+    let n = tokio::time::timeout(std::time::Duration::from_secs(1), next.read(&mut b))
+        .await
+        .expect("the next client is served")
+        .unwrap();
+    assert!(n >= 1 && b[0] == 0x03, "{:?}", &b[..n]);
+    assert_eq!(*clients.lock().unwrap(), 2);
 }

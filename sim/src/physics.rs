@@ -35,7 +35,7 @@
 //!
 //! rapier's parameters: gravity 0 (top view), dt = 24 ms, the default `length_unit` (1 m: its
 //! 2 cm prediction distance exceeds the 3.4 mm a robot moves per substep at 1100 steps/s,
-//! rust-stack.md §3.4), default solver iterations, no CCD.
+//! see docs/physics.md), default solver iterations, no CCD.
 
 use std::fmt;
 use std::str::FromStr;

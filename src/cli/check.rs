@@ -379,6 +379,13 @@ async fn run(a: &Args, t: &Target) -> anyhow::Result<Findings> {
     let t0 = Instant::now();
     let mut s = match open(t, &link, &sim).await {
         Ok(s) => s,
+        // The session refuses a robot of the other generation (its `V` banner) and a camera
+        // that cannot give the colour grid: its message names the problem and the fix.
+        Err(e @ epuckd::link::LinkError::WrongRobot(_)) => {
+            say("link");
+            f.fail(format!("wrong robot or camera on {}: {e}", t.endpoint));
+            return Ok(f);
+        }
         Err(e) => {
             say("link");
             f.fail(format!(

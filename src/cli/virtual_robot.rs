@@ -54,6 +54,10 @@ pub struct Args {
     /// The simulator's physics backend (docs/physics.md).
     #[arg(long, default_value = "kinematic", value_name = "kinematic|rapier")]
     pub physics: epuck_sim::Physics,
+    /// TCP: drop a client that sends nothing for this many seconds (0 = never), so that a
+    /// vanished client does not hold the robot forever.
+    #[arg(long, value_name = "SECONDS", default_value_t = 300.0)]
+    pub idle_timeout_s: f64,
 }
 
 fn parse_model(s: &str) -> Result<RobotModel, String> {
@@ -125,6 +129,12 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
         bail!("--robot epuck1 does not speak the WiFi protocol: use --robot epuck2");
     }
     let imp = impairment(&args)?;
+    if !(args.idle_timeout_s.is_finite() && args.idle_timeout_s >= 0.0) {
+        bail!(
+            "--idle-timeout-s {}: must be a number of seconds >= 0",
+            args.idle_timeout_s
+        );
+    }
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()
@@ -161,6 +171,12 @@ async fn run<B: Body + Send>(
 ) -> anyhow::Result<ExitCode> {
     let options = Options {
         grey_camera_only: args.grey_camera,
+        idle_timeout: match listen {
+            Listen::Tcp(_) if args.idle_timeout_s > 0.0 => {
+                Some(Duration::from_secs_f64(args.idle_timeout_s))
+            }
+            _ => None,
+        },
         ..Options::default()
     };
     let mut robot = VirtualRobot::new(body, args.robot, protocol, options);
@@ -194,8 +210,6 @@ async fn run<B: Body + Send>(
         _ = tokio::signal::ctrl_c() => Ok(()),
         _ = term.recv() => Ok(()),
     };
-    if let Listen::Pty(path) = &listen {
-        let _ = std::fs::remove_file(path);
-    }
+    // The pty guard (dropped with `served`) removed its link, and only if it was still ours.
     r.map(|()| ExitCode::SUCCESS)
 }

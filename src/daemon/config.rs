@@ -178,6 +178,10 @@ pub struct DaemonConfig {
     /// TCP port when `host` has none (e-puck2 WiFi: 1000).
     #[serde(default = "default_tcp_port")]
     pub tcp_port: u16,
+    /// Failed reconnect attempts (each after its backoff) before the daemon gives up with
+    /// exit status 2; 0 = never give up (a robot that is switched off is waited for).
+    #[serde(default)]
+    pub reconnect_attempts: u32,
 }
 
 impl Default for DaemonConfig {
@@ -205,6 +209,7 @@ impl Default for DaemonConfig {
             reconnect_backoff_min_ms: default_backoff_min_ms(),
             reconnect_backoff_max_ms: default_backoff_max_ms(),
             tcp_port: default_tcp_port(),
+            reconnect_attempts: 0,
         }
     }
 }
@@ -296,6 +301,21 @@ impl DaemonConfig {
                 let has_port = h
                     .rsplit_once(':')
                     .is_some_and(|(_, p)| !p.is_empty() && p.bytes().all(|b| b.is_ascii_digit()));
+                if has_port {
+                    let (name, port) = h.rsplit_once(':').unwrap_or_default();
+                    if name.is_empty() {
+                        return Err(invalid(
+                            "host",
+                            format!("{h:?}: no host name before the port"),
+                        ));
+                    }
+                    if !port.parse::<u16>().is_ok_and(|p| p > 0) {
+                        return Err(invalid(
+                            "host",
+                            format!("{h:?}: port {port} is outside 1..=65535"),
+                        ));
+                    }
+                }
                 Ok(Endpoint::Tcp(if has_port {
                     h.clone()
                 } else {
@@ -356,6 +376,16 @@ impl DaemonConfig {
             ));
         }
         self.pace()?;
+        if let (Endpoint::Tcp(_), Some(RobotModel::Epuck1)) = (&endpoint, self.robot) {
+            return Err(invalid(
+                "robot",
+                "the e-puck1 has no WiFi: --host needs --robot epuck2 (an e-puck1 is reached \
+                 over Bluetooth with --port /dev/rfcommN)",
+            ));
+        }
+        if self.tcp_port == 0 {
+            return Err(invalid("tcp_port", "0 is outside 1..=65535"));
+        }
         if !(10..=10_000).contains(&self.period_ms) {
             return Err(invalid(
                 "period_ms",
@@ -365,24 +395,36 @@ impl DaemonConfig {
         if !(self.max_run_time_s.is_finite() && self.max_run_time_s > 0.0) {
             return Err(invalid(
                 "max_run_time_s",
-                format!("{} is not a positive time", self.max_run_time_s),
+                format!(
+                    "{} is outside its allowed interval (0, ∞) s",
+                    self.max_run_time_s
+                ),
             ));
         }
         if self.max_collisions == 0 {
-            return Err(invalid("max_collisions", "must be at least 1"));
+            return Err(invalid(
+                "max_collisions",
+                "0 is outside its allowed interval 1..=4294967295",
+            ));
         }
         if !(self.rho.is_finite() && self.rho >= 0.0) {
-            return Err(invalid("rho", format!("{} is not ≥ 0", self.rho)));
+            return Err(invalid(
+                "rho",
+                format!("{} is outside its allowed interval [0, ∞)", self.rho),
+            ));
         }
         if self.runs == Some(0) {
-            return Err(invalid("runs", "must be at least 1"));
+            return Err(invalid(
+                "runs",
+                "0 is outside its allowed interval 1..=4294967295",
+            ));
         }
         if let Some(s) = self.out_of_view_next_run_s
             && !(s.is_finite() && s > 0.0)
         {
             return Err(invalid(
                 "out_of_view_next_run_s",
-                format!("{s} is not a positive time"),
+                format!("{s} is outside its allowed interval (0, ∞) s"),
             ));
         }
         if self.reconnect_backoff_min_ms == 0
@@ -390,7 +432,10 @@ impl DaemonConfig {
         {
             return Err(invalid(
                 "reconnect_backoff_max_ms",
-                "need 0 < reconnect_backoff_min_ms <= reconnect_backoff_max_ms",
+                format!(
+                    "need 0 < reconnect_backoff_min_ms ({}) <= reconnect_backoff_max_ms ({})",
+                    self.reconnect_backoff_min_ms, self.reconnect_backoff_max_ms
+                ),
             ));
         }
         Ok(())
