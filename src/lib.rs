@@ -28,3 +28,5 @@ pub mod virtual_robot;
 
 pub mod daemon;
 pub mod ga;
+pub mod observe;
+pub mod plot;

@@ -101,6 +101,13 @@ pub struct Args {
     /// Sim only: X simulated seconds per real second.
     #[arg(long, value_name = "X", allow_negative_numbers = true)]
     pub speed: Option<f64>,
+    /// Record every control cycle to FILE.mcap (open it in Foxglove; docs/live-view.md).
+    #[arg(long, value_name = "FILE.mcap")]
+    pub record: Option<PathBuf>,
+    /// Serve the Foxglove live view (WebSocket) on IP:PORT, e.g. 127.0.0.1:8765 (port 0:
+    /// any free port, logged). Subscribe only; keep it on loopback (no authentication).
+    #[arg(long, value_name = "IP:PORT")]
+    pub foxglove: Option<String>,
 }
 
 /// A fully resolved daemon configuration and where it came from.
@@ -144,6 +151,8 @@ fn cli_flag(args: &Args, field: &str) -> Option<&'static str> {
         "runs" => args.runs.is_some(),
         "fast" => args.fast,
         "speed" => args.speed.is_some(),
+        "record" => args.record.is_some(),
+        "foxglove" => args.foxglove.is_some(),
         _ => false,
     };
     let flag = match field {
@@ -160,6 +169,8 @@ fn cli_flag(args: &Args, field: &str) -> Option<&'static str> {
         "runs" => "--runs",
         "fast" => "--fast",
         "speed" => "--speed",
+        "record" => "--record",
+        "foxglove" => "--foxglove",
         _ => return None,
     };
     given.then_some(flag)
@@ -222,6 +233,12 @@ pub fn resolve(args: &Args) -> anyhow::Result<Resolved> {
     }
     if let Some(n) = args.runs {
         d.runs = Some(n);
+    }
+    if let Some(r) = &args.record {
+        d.record = Some(r.clone());
+    }
+    if let Some(f) = &args.foxglove {
+        d.foxglove = Some(f.clone());
     }
     if args.fast {
         d.fast = true;

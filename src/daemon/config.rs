@@ -102,6 +102,15 @@ const fn default_backoff_max_ms() -> u64 {
 const fn default_tcp_port() -> u16 {
     1000
 }
+const fn default_heartbeat_s() -> f64 {
+    30.0
+}
+const fn default_telemetry_max_mb() -> f64 {
+    100.0
+}
+const fn default_telemetry_keep() -> u32 {
+    5
+}
 
 /// The `[daemon]` section: everything the command line can set, plus the loop's knobs.
 ///
@@ -177,6 +186,22 @@ pub struct DaemonConfig {
     /// TCP port when `host` has none (e-puck2 WiFi: 1000).
     #[serde(default = "default_tcp_port")]
     pub tcp_port: u16,
+    /// Record every cycle to this MCAP file (Foxglove schemas; `docs/live-view.md`).
+    #[serde(default)]
+    pub record: Option<PathBuf>,
+    /// Serve the Foxglove WebSocket live view on `IP:PORT` (port 0: any free port, logged).
+    /// Use a loopback address: the protocol has no authentication.
+    #[serde(default)]
+    pub foxglove: Option<String>,
+    /// One INFO heartbeat line every this many seconds (0: none).
+    #[serde(default = "default_heartbeat_s")]
+    pub heartbeat_s: f64,
+    /// Rotate the telemetry file when it exceeds this many MB (0: never).
+    #[serde(default = "default_telemetry_max_mb")]
+    pub telemetry_max_mb: f64,
+    /// Rotated telemetry files kept (`FILE.1` newest … `FILE.N`).
+    #[serde(default = "default_telemetry_keep")]
+    pub telemetry_keep: u32,
 }
 
 impl Default for DaemonConfig {
@@ -204,6 +229,11 @@ impl Default for DaemonConfig {
             reconnect_backoff_min_ms: default_backoff_min_ms(),
             reconnect_backoff_max_ms: default_backoff_max_ms(),
             tcp_port: default_tcp_port(),
+            record: None,
+            foxglove: None,
+            heartbeat_s: default_heartbeat_s(),
+            telemetry_max_mb: default_telemetry_max_mb(),
+            telemetry_keep: default_telemetry_keep(),
         }
     }
 }
@@ -261,6 +291,9 @@ impl DaemonConfig {
             fix(p);
         }
         if let Some(p) = self.state.as_mut() {
+            fix(p);
+        }
+        if let Some(p) = self.record.as_mut() {
             fix(p);
         }
         if self.world.ends_with(".toml") {
@@ -327,6 +360,27 @@ impl DaemonConfig {
         }
     }
 
+    /// The live-view address: `IP:PORT` or `localhost:PORT`.
+    pub fn foxglove_addr(&self) -> Result<Option<std::net::SocketAddr>, InvalidDaemonConfig> {
+        let Some(a) = &self.foxglove else {
+            return Ok(None);
+        };
+        let a = a.trim();
+        if let Ok(addr) = a.parse() {
+            return Ok(Some(addr));
+        }
+        match a.rsplit_once(':') {
+            Some(("localhost", port)) => port
+                .parse::<u16>()
+                .map(|p| Some(std::net::SocketAddr::from(([127, 0, 0, 1], p))))
+                .map_err(|_| invalid("foxglove", format!("{a:?}: bad port"))),
+            _ => Err(invalid(
+                "foxglove",
+                format!("{a:?} is not IP:PORT (e.g. 127.0.0.1:8765)"),
+            )),
+        }
+    }
+
     /// The control period.
     pub fn period(&self) -> Duration {
         Duration::from_millis(self.period_ms)
@@ -369,6 +423,19 @@ impl DaemonConfig {
             return Err(invalid(
                 "out_of_view_next_run_s",
                 format!("{s} is not a positive time"),
+            ));
+        }
+        self.foxglove_addr()?;
+        if !(self.heartbeat_s.is_finite() && self.heartbeat_s >= 0.0) {
+            return Err(invalid(
+                "heartbeat_s",
+                format!("{} is not a time ≥ 0", self.heartbeat_s),
+            ));
+        }
+        if !(self.telemetry_max_mb.is_finite() && self.telemetry_max_mb >= 0.0) {
+            return Err(invalid(
+                "telemetry_max_mb",
+                format!("{} is not a size ≥ 0", self.telemetry_max_mb),
             ));
         }
         if self.reconnect_backoff_min_ms == 0

@@ -19,8 +19,9 @@ use super::io::{LinkFault, Pilot, RobotIo};
 use super::notify::Notifier;
 use super::runs::{CycleObservation, Outcome, RunLimits, RunSummary, RunTracker, Totals};
 use super::state::{self, LearnedState, StateError};
-use super::telemetry::{CycleLine, Telemetry};
+use super::telemetry::Telemetry;
 use crate::frame::{SensorRequest, WheelCommand};
+use crate::observe::{CycleRecord, ExchangeTimings, Heartbeat, Observer, SessionClock};
 
 /// Requests to the running loop, from signals (or from tests).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -41,6 +42,14 @@ pub trait Arena {
     fn begin_run(&mut self) {}
     /// Physical contacts in the current run (ground truth), when the arena knows them.
     fn contacts(&self) -> Option<u32> {
+        None
+    }
+    /// Ground truth now: the robot's and the wanderers' poses (observers, telemetry).
+    fn pose(&self) -> Option<crate::observe::ArenaPose> {
+        None
+    }
+    /// The static shapes of the current run (walls, obstacles, target; observers).
+    fn statics(&self) -> Option<Vec<epuck_sim::sim::Static>> {
         None
     }
 }
@@ -214,9 +223,9 @@ where
     }
 }
 
-/// Seconds, rounded to the microsecond (so `7.488` prints as `7.488`).
-fn secs_us(d: Duration) -> f64 {
-    d.as_micros() as f64 / 1e6
+/// Milliseconds.
+fn ms(d: Duration) -> f64 {
+    d.as_secs_f64() * 1e3
 }
 
 /// The daemon: a controller, a robot link and the bookkeeping around them.
@@ -232,6 +241,9 @@ pub struct Daemon<P, R> {
     totals: Totals,
     report: Report,
     telemetry_failed: bool,
+    observer: Option<Observer>,
+    heartbeat: Heartbeat,
+    clock: SessionClock,
 }
 
 impl<P: Pilot, R: RobotIo> Daemon<P, R> {
@@ -257,7 +269,20 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
             totals: Totals::default(),
             report: Report::default(),
             telemetry_failed: false,
+            observer: None,
+            heartbeat: Heartbeat::new(None),
+            clock: SessionClock::start(),
         }
+    }
+
+    /// Add the observers: an MCAP recording / Foxglove live view and the heartbeat line.
+    pub fn with_observers(mut self, observer: Option<Observer>, heartbeat: Heartbeat) -> Self {
+        if let Some(o) = &observer {
+            self.clock = *o.clock();
+        }
+        self.observer = observer;
+        self.heartbeat = heartbeat;
+        self
     }
 
     /// Continue from a loaded state: restore the controller, the run counter and totals.
@@ -321,14 +346,27 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
         tick: Instant,
         run_start: Instant,
     ) -> Result<Option<Outcome>, LinkFault> {
+        let woke = Instant::now();
         let req = self.pilot.plan();
         let mut frame = self.io.sense(req).await?;
+        let sensed = Instant::now();
+        let mut camera_ms = None;
         if frame.image.is_none() && self.pilot.wants_camera(&frame) {
+            let t = Instant::now();
             frame.image = self.io.sense(SensorRequest::CAMERA).await?.image;
+            camera_ms = Some(ms(t.elapsed()));
         }
         let step = self.pilot.step(&frame);
+        let t_act = Instant::now();
         self.io.actuate(step.command).await?;
         let latency = tick.elapsed();
+        let timings = ExchangeTimings {
+            sense_ms: ms(sensed - woke),
+            camera_ms,
+            actuate_ms: ms(t_act.elapsed()),
+            latency_ms: ms(latency),
+            late_ms: ms(woke.saturating_duration_since(tick)),
+        };
         let elapsed = self.run_time(run_start);
         let max_proximity = frame.proximity.iter().copied().max().unwrap_or(0);
         let cycle = tracker.cycles();
@@ -338,30 +376,53 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
             found: step.found,
             idiotypic_difference: step.idiotypic_difference(),
         });
-        if self.telemetry.is_on() {
-            let line = CycleLine {
-                kind: "cycle",
-                run: tracker.run(),
-                cycle,
-                t: secs_us(elapsed),
-                antigen: step.antigen,
-                alpha: step.alpha,
-                beta: step.beta,
-                left: step.command.left,
-                right: step.command.right,
-                proximity: frame.proximity,
-                camera: frame.image.is_some(),
-                p: &step.p,
-                concentration: &step.concentration,
-                score: step.score,
-                collisions: tracker.collisions(),
-                latency_ms: latency.as_secs_f64() * 1e3,
-            };
-            if let Err(e) = self.telemetry.cycle(&line) {
-                self.telemetry_error(e);
-            }
-        }
+        self.publish(tracker, cycle, elapsed, &frame, &step, timings);
         Ok(outcome)
+    }
+
+    /// Hand one finished cycle to every observer: telemetry, recording / live view,
+    /// heartbeat. The one place the loop feeds them.
+    fn publish(
+        &mut self,
+        tracker: &RunTracker,
+        cycle: u64,
+        run_time: Duration,
+        frame: &crate::frame::SensorFrame,
+        step: &super::io::PilotStep,
+        timings: ExchangeTimings,
+    ) {
+        let watching = self.telemetry.is_on() || self.observer.is_some();
+        let pose = match &self.starts {
+            RunStarts::Automatic(arena) if watching => arena.pose(),
+            _ => None,
+        };
+        let matrices = match &self.observer {
+            Some(o) if o.wants_matrices() => self.pilot.matrices(),
+            _ => None,
+        };
+        let rec = CycleRecord {
+            run: tracker.run(),
+            cycle,
+            run_time,
+            stamp_ns: self.clock.now_ns(),
+            frame,
+            step,
+            matrices: matrices.as_ref(),
+            collisions: tracker.collisions(),
+            timings,
+            pose: pose.as_ref(),
+        };
+        if self.telemetry.is_on()
+            && let Err(e) = self.telemetry.cycle(&rec)
+        {
+            self.telemetry_error(e);
+        }
+        if let Some(o) = self.observer.as_mut() {
+            o.cycle(&rec);
+        }
+        if let Some(line) = self.heartbeat.observe(&rec) {
+            tracing::info!("{line}");
+        }
     }
 
     /// [`Self::cycle`], with the watchdog petted while an exchange waits on its deadlines
@@ -470,6 +531,9 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
         if let Err(e) = self.telemetry.run(&summary) {
             self.telemetry_error(e);
         }
+        if let Some(o) = self.observer.as_mut() {
+            o.run_end(&summary);
+        }
         self.totals.add(&summary);
         if outcome != Outcome::Interrupted {
             self.next_run = tracker.run() + 1;
@@ -487,6 +551,13 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
             arena.begin_run();
         }
         tracing::info!("run {} starts", self.next_run);
+        if let Some(o) = self.observer.as_mut() {
+            let statics = match &self.starts {
+                RunStarts::Automatic(arena) => arena.statics(),
+                RunStarts::Manual { .. } => None,
+            };
+            o.run_start(self.next_run, statics);
+        }
         (
             RunTracker::new(self.settings.limits, self.next_run),
             Instant::now(),
@@ -653,6 +724,11 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
         let saved = self.save_state();
         if let Err(e) = self.telemetry.flush() {
             self.telemetry_error(e);
+        }
+        if let Some(o) = self.observer.take()
+            && let Err(e) = o.close().await
+        {
+            tracing::error!("{e}");
         }
         let total = self.totals.to_string();
         self.say(&total);

@@ -96,4 +96,9 @@ pub trait Pilot {
     fn snapshot(&self) -> serde_json::Value;
     /// Restore a learned state produced by [`Pilot::snapshot`].
     fn restore(&mut self, state: serde_json::Value) -> Result<(), String>;
+    /// The full paratope and concentration matrices, for the observers (`None`: the
+    /// controller has none, e.g. the hand-designed one).
+    fn matrices(&self) -> Option<crate::observe::Matrices> {
+        None
+    }
 }

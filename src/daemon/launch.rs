@@ -27,6 +27,10 @@ use super::shared_body::SharedBody;
 use super::sim_arena::SimArena;
 use super::state::{self, StateError};
 use super::telemetry::Telemetry;
+use crate::observe::{
+    Heartbeat, ObserveError, ObserveOptions, Observer, SessionClock, SessionHeader,
+    TELEMETRY_SCHEMA, digest, rfc3339,
+};
 
 /// A hook that wraps the virtual robot's end of each new loopback stream (tests: fault
 /// injection, recording the bytes the robot receives).
@@ -109,6 +113,9 @@ pub enum LaunchError {
     /// The link could not be set up (a permanent problem, e.g. the sim loopback failing).
     #[error("link: {0}")]
     Link(String),
+    /// The recording or the live view could not start.
+    #[error(transparent)]
+    Observe(#[from] ObserveError),
     /// The loop ended with an error.
     #[error(transparent)]
     Daemon(#[from] DaemonError),
@@ -276,7 +283,24 @@ pub async fn run(
         );
     }
 
-    let mut daemon = Daemon::new(settings, pilot, io, starts, telemetry, notifier, opts.out);
+    let header = session_header(
+        config,
+        &endpoint,
+        model,
+        io.session().and_then(|s| s.firmware()).map(str::to_owned),
+        runs_completed + 1,
+    );
+    let observe = ObserveOptions {
+        record: d.record.clone(),
+        foxglove: d.foxglove_addr()?,
+        session: serde_json::to_value(&header).unwrap_or_default(),
+        matrices: pilot.matrices().is_some(),
+        sim_world: (endpoint == Endpoint::Sim).then(|| d.world.clone()),
+    };
+    let observer = Observer::start(observe).await?;
+    let heartbeat = Heartbeat::new(Some(Duration::from_secs_f64(d.heartbeat_s)));
+    let mut daemon = Daemon::new(settings, pilot, io, starts, telemetry, notifier, opts.out)
+        .with_observers(observer, heartbeat);
     if let Some(st) = resumed {
         let path = d.state.clone().unwrap_or_default();
         let done = st.runs_completed;
@@ -291,6 +315,46 @@ pub async fn run(
         report: Some(report),
         pilot: daemon.into_pilot(),
     })
+}
+
+/// The session header: robot, link, firmware banner, controller, digests of the seeds file
+/// and of the effective configuration, start time.
+fn session_header(
+    config: &Config,
+    endpoint: &Endpoint,
+    model: RobotModel,
+    firmware: Option<String>,
+    first_run: u32,
+) -> SessionHeader {
+    let d = &config.daemon;
+    let clock = SessionClock::start();
+    let seeded = d.system.is_seeded();
+    let seeds_digest = seeded
+        .then(|| std::fs::read(&d.seeds).ok().map(|b| digest(&b)))
+        .flatten();
+    SessionHeader {
+        schema: TELEMETRY_SCHEMA,
+        epuckd: env!("CARGO_PKG_VERSION"),
+        start: rfc3339(clock.start_ns()),
+        start_ns: clock.start_ns(),
+        robot: match model {
+            RobotModel::Epuck1 => "epuck1",
+            RobotModel::Epuck2 => "epuck2",
+        }
+        .to_owned(),
+        link: match endpoint {
+            Endpoint::Serial(p) => format!("serial:{}", p.display()),
+            Endpoint::Tcp(a) => format!("tcp:{a}"),
+            Endpoint::Sim => format!("sim:{}", d.world),
+        },
+        firmware,
+        system: d.system.name().to_owned(),
+        seeds: seeded.then(|| d.seeds.display().to_string()),
+        seeds_digest,
+        config_digest: digest(&serde_json::to_vec(config).unwrap_or_default()),
+        seed: d.seed,
+        first_run,
+    }
 }
 
 fn manual(out_of_view_s: Option<f64>) -> RunStarts {

@@ -8,6 +8,7 @@ use crate::antigen::Perception;
 use crate::config::Config;
 use crate::controller::{AisController, Controller, HandDesignedController, Step};
 use crate::frame::{SensorFrame, SensorRequest};
+use crate::observe::Matrices;
 use crate::seeds::{SeedsError, SeedsFile};
 
 use super::config::SystemKind;
@@ -92,6 +93,22 @@ impl Pilot for AisPilot {
             .map_err(|e| format!("controller: {e}"))?;
         self.ctl.set_network(net);
         Ok(())
+    }
+    fn matrices(&self) -> Option<Matrices> {
+        let net = self.ctl.network();
+        let row_major = |m: &nalgebra::DMatrix<f64>| {
+            let mut v = Vec::with_capacity(m.len());
+            for r in m.row_iter() {
+                v.extend(r.iter().copied());
+            }
+            v
+        };
+        Some(Matrices {
+            sets: net.sets(),
+            antigens: net.antigens(),
+            p: row_major(net.paratope()),
+            c: row_major(net.concentrations()),
+        })
     }
 }
 
@@ -218,5 +235,8 @@ impl Pilot for AnyPilot {
     }
     fn restore(&mut self, state: serde_json::Value) -> Result<(), String> {
         self.inner().restore(state)
+    }
+    fn matrices(&self) -> Option<Matrices> {
+        self.inner_ref().matrices()
     }
 }

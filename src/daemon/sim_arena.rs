@@ -3,7 +3,10 @@
 
 use std::time::Duration;
 
+use epuck_sim::sim::Static;
 use epuck_sim::{Body, Sim};
+
+use crate::observe::{ArenaPose, Planar};
 
 use super::engine::Arena;
 use super::shared_body::SharedBody;
@@ -50,5 +53,22 @@ impl Arena for SimArena {
 
     fn contacts(&self) -> Option<u32> {
         Some(self.body.lock().supervisor().contacts)
+    }
+
+    fn pose(&self) -> Option<ArenaPose> {
+        let sim = self.body.lock();
+        let planar = |p: epuck_sim::Pose| Planar {
+            x: p.x,
+            y: p.y,
+            heading: p.heading,
+        };
+        Some(ArenaPose {
+            robot: planar(sim.pose()),
+            wanderers: sim.wanderer_poses().into_iter().map(planar).collect(),
+        })
+    }
+
+    fn statics(&self) -> Option<Vec<Static>> {
+        Some(self.body.lock().statics().to_vec())
     }
 }

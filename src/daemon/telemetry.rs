@@ -9,6 +9,7 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 
 use super::runs::RunSummary;
+use crate::observe::CycleRecord;
 
 /// One control cycle as written to the telemetry file.
 ///
@@ -48,6 +49,30 @@ pub struct CycleLine<'a> {
     pub collisions: u32,
     /// Tick to command sent, in ms.
     pub latency_ms: f64,
+}
+
+impl<'a> CycleLine<'a> {
+    /// The line for one cycle as the observers see it.
+    pub fn from_record(rec: &CycleRecord<'a>) -> Self {
+        CycleLine {
+            kind: "cycle",
+            run: rec.run,
+            cycle: rec.cycle,
+            t: rec.run_time.as_micros() as f64 / 1e6,
+            antigen: rec.step.antigen,
+            alpha: rec.step.alpha,
+            beta: rec.step.beta,
+            left: rec.step.command.left,
+            right: rec.step.command.right,
+            proximity: rec.frame.proximity,
+            camera: rec.frame.image.is_some(),
+            p: &rec.step.p,
+            concentration: &rec.step.concentration,
+            score: rec.step.score,
+            collisions: rec.collisions,
+            latency_ms: rec.timings.latency_ms,
+        }
+    }
 }
 
 /// A finished run, written to the telemetry as well.
@@ -125,8 +150,8 @@ impl Telemetry {
     }
 
     /// Write one cycle line and flush it.
-    pub fn cycle(&mut self, line: &CycleLine<'_>) -> io::Result<()> {
-        self.write_value(line)
+    pub fn cycle(&mut self, rec: &CycleRecord<'_>) -> io::Result<()> {
+        self.write_value(&CycleLine::from_record(rec))
     }
 
     /// Write one run summary line (`"kind":"run"`) and flush it.
@@ -177,7 +202,7 @@ mod tests {
         };
         {
             let mut t = Telemetry::open(&path).unwrap();
-            t.cycle(&line).unwrap();
+            t.write_value(&line).unwrap();
             // Nothing is buffered: the file holds the line before the writer is dropped.
             let text = std::fs::read_to_string(&path).unwrap();
             assert_eq!(text.lines().count(), 1);

@@ -1,0 +1,231 @@
+//! Watching a run: what one control cycle looked like, fed from one place in the loop to the
+//! telemetry file, the MCAP recording, the Foxglove live view and the heartbeat log line.
+//!
+//! * [`CycleRecord`] — everything the loop knows about one cycle (sensors, the AIS's choice,
+//!   the matrices, the wheel command, the exchange timings, the simulator's ground truth);
+//! * [`foxglove`] — [`Observer`]: MCAP recording (`--record FILE.mcap`) and the Foxglove
+//!   WebSocket live view (`--foxglove ADDR`), the same channels on both;
+//! * [`scene`] — the simulator's world, robot and wanderers as Foxglove scene entities;
+//! * [`heartbeat`] — one INFO line every N seconds, for `journalctl -f`.
+//!
+//! Nothing here feeds back into the controller: observers only read.
+
+pub mod foxglove;
+pub mod heartbeat;
+pub mod scene;
+
+use std::time::{Duration, SystemTime, UNIX_EPOCH};
+
+use serde::Serialize;
+
+use crate::daemon::io::PilotStep;
+use crate::frame::SensorFrame;
+
+pub use self::foxglove::{ObserveError, ObserveOptions, Observer};
+pub use heartbeat::Heartbeat;
+pub use scene::{ArenaPose, Planar};
+
+/// The AIS's full paratope and concentration matrices (v sets × m antigens), row-major by
+/// set: `p[i * antigens + j]` = P_{i,j} (eq 4, 6), `c[i * antigens + j]` = C_{i,j} (eq 8).
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct Matrices {
+    /// Number of antibody sets v (rows).
+    pub sets: usize,
+    /// Number of antigens m (columns; Table 1 / 11).
+    pub antigens: usize,
+    /// P, row-major.
+    pub p: Vec<f64>,
+    /// C, row-major.
+    pub c: Vec<f64>,
+}
+
+impl Matrices {
+    /// Row `i` of a row-major matrix as nested vectors (for JSON).
+    pub fn rows(&self, m: &[f64]) -> Vec<Vec<f64>> {
+        if self.antigens == 0 {
+            return Vec::new();
+        }
+        m.chunks(self.antigens).map(<[f64]>::to_vec).collect()
+    }
+}
+
+/// How long each link exchange of a cycle took (the loop measures them around each await).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct ExchangeTimings {
+    /// The first sensor exchange (proximity, and the camera when planned), ms.
+    pub sense_ms: f64,
+    /// The camera follow-up exchange, ms (`None` when there was none).
+    pub camera_ms: Option<f64>,
+    /// Sending the wheel command (until it has left the process), ms.
+    pub actuate_ms: f64,
+    /// From the tick's deadline to the command sent, ms.
+    pub latency_ms: f64,
+    /// How late the loop woke up for the tick, ms.
+    pub late_ms: f64,
+}
+
+/// One control cycle, as every observer sees it.
+#[derive(Debug, Clone, Copy)]
+pub struct CycleRecord<'a> {
+    /// Run number.
+    pub run: u32,
+    /// Cycle number within the run (0-based).
+    pub cycle: u64,
+    /// Time since the start of the run (simulated time on the simulator).
+    pub run_time: Duration,
+    /// Wall-clock time of the cycle, ns since the Unix epoch (monotonic within a session:
+    /// see [`SessionClock`]).
+    pub stamp_ns: u64,
+    /// What was read.
+    pub frame: &'a SensorFrame,
+    /// What the controller decided.
+    pub step: &'a PilotStep,
+    /// The full P and C matrices, when the controller has them and an observer wants them.
+    pub matrices: Option<&'a Matrices>,
+    /// Collisions so far in the run.
+    pub collisions: u32,
+    /// Link exchange timings.
+    pub timings: ExchangeTimings,
+    /// Simulator ground truth (robot and wanderer poses), when on the simulator.
+    pub pose: Option<&'a ArenaPose>,
+}
+
+/// Session time: the wall clock read once at the start, advanced by the loop's (tokio)
+/// clock. Stamps are therefore monotonic even when NTP steps the system clock, and follow
+/// virtual time under `--fast`.
+#[derive(Debug, Clone, Copy)]
+pub struct SessionClock {
+    wall0_ns: u64,
+    t0: tokio::time::Instant,
+}
+
+impl SessionClock {
+    /// Start the clock now.
+    pub fn start() -> Self {
+        let wall0_ns = SystemTime::now()
+            .duration_since(UNIX_EPOCH)
+            .map_or(0, |d| u64::try_from(d.as_nanos()).unwrap_or(u64::MAX));
+        SessionClock {
+            wall0_ns,
+            t0: tokio::time::Instant::now(),
+        }
+    }
+
+    /// ns since the Unix epoch, now.
+    pub fn now_ns(&self) -> u64 {
+        let dt = u64::try_from(self.t0.elapsed().as_nanos()).unwrap_or(u64::MAX);
+        self.wall0_ns.saturating_add(dt)
+    }
+
+    /// Session start, ns since the Unix epoch.
+    pub fn start_ns(&self) -> u64 {
+        self.wall0_ns
+    }
+}
+
+/// The telemetry schema version (the first line of every session, `docs/telemetry.md`).
+/// Bump it when a field changes meaning or disappears; adding a field keeps it.
+pub const TELEMETRY_SCHEMA: u32 = 2;
+
+/// Who and what a session is: the first telemetry line (`"kind":"session"`), the
+/// recording's `/session` channel and its `epuckd.session` metadata.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SessionHeader {
+    /// [`TELEMETRY_SCHEMA`].
+    pub schema: u32,
+    /// epuckd's version.
+    pub epuckd: &'static str,
+    /// Session start, RFC 3339 UTC.
+    pub start: String,
+    /// Session start, ns since the Unix epoch.
+    pub start_ns: u64,
+    /// `epuck1` | `epuck2`.
+    pub robot: String,
+    /// `serial:PATH`, `tcp:HOST:PORT` or `sim:WORLD`.
+    pub link: String,
+    /// The firmware's banner, when the robot sent one.
+    pub firmware: Option<String>,
+    /// The controller: `sie` | `srl` | `uie` | `url` | `hdc`.
+    pub system: String,
+    /// The seeds file (seeded systems).
+    pub seeds: Option<String>,
+    /// [`digest`] of the seeds file's bytes.
+    pub seeds_digest: Option<String>,
+    /// [`digest`] of the effective configuration (defaults, file and command line, as JSON).
+    pub config_digest: String,
+    /// The `--seed`.
+    pub seed: u64,
+    /// The first run number of this session.
+    pub first_run: u32,
+}
+
+/// A 64-bit FNV-1a fingerprint as 16 hex digits: tells two seeds files or configurations
+/// apart in a log (not a cryptographic hash).
+pub fn digest(bytes: &[u8]) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for &b in bytes {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    format!("{h:016x}")
+}
+
+/// RFC 3339 UTC (`2026-12-15T17:45:00.123Z`) for ns since the Unix epoch, without a date
+/// crate (civil-from-days, Howard Hinnant's algorithm).
+pub fn rfc3339(ns: u64) -> String {
+    let secs = ns / 1_000_000_000;
+    let ms = (ns / 1_000_000) % 1000;
+    let days = (secs / 86_400) as i64;
+    let sod = secs % 86_400;
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let y = yoe + era * 400;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = if m <= 2 { y + 1 } else { y };
+    format!(
+        "{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}.{ms:03}Z",
+        sod / 3600,
+        (sod / 60) % 60,
+        sod % 60
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rfc3339_known_instants() {
+        assert_eq!(rfc3339(0), "1970-01-01T00:00:00.000Z");
+        // 2000-02-29 12:34:56.789 UTC = 951827696.789 s.
+        assert_eq!(rfc3339(951_827_696_789_000_000), "2000-02-29T12:34:56.789Z");
+        // 2026-12-15 00:00:00 UTC = 1797292800 s.
+        assert_eq!(
+            rfc3339(1_797_292_800_000_000_000),
+            "2026-12-15T00:00:00.000Z"
+        );
+    }
+
+    #[test]
+    fn fnv1a_reference_values() {
+        // The FNV-1a 64 test vectors: "" and "a".
+        assert_eq!(digest(b""), "cbf29ce484222325");
+        assert_eq!(digest(b"a"), "af63dc4c8601ec8c");
+    }
+
+    #[test]
+    fn matrix_rows() {
+        let m = Matrices {
+            sets: 2,
+            antigens: 3,
+            p: vec![1.0, 2.0, 3.0, 4.0, 5.0, 6.0],
+            c: vec![0.0; 6],
+        };
+        assert_eq!(m.rows(&m.p), vec![vec![1.0, 2.0, 3.0], vec![4.0, 5.0, 6.0]]);
+    }
+}
