@@ -174,8 +174,49 @@ fn a_three_run_sim_session_reads_back() {
     assert_eq!(topics["/run/start"].1, 3);
     assert_eq!(topics["/run/end"].1, 3);
     assert!(topics["/sim/world"].1 >= 3);
+    // The shipped Foxglove layout only shows topics the recording has.
+    let layout: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/config/foxglove-layout.json"
+        ))
+        .unwrap(),
+    )
+    .unwrap();
+    let mut shown = Vec::new();
+    collect_topics(&layout["configById"], &mut shown);
+    assert!(shown.len() >= 10, "{shown:?}");
+    for t in &shown {
+        assert!(
+            topics.contains_key(t),
+            "the layout shows {t}, which is not recorded"
+        );
+    }
     // The statistics record agrees.
     let stats = summary.stats.expect("statistics");
     let total: u64 = topics.values().map(|v| v.1).sum();
     assert_eq!(stats.message_count, total);
+}
+
+/// Every topic a layout refers to: `topicPath`, `imageTopic`, `paths[].value` (up to the
+/// first `.`), and the keys of the 3D panel's `topics`.
+fn collect_topics(v: &serde_json::Value, out: &mut Vec<String>) {
+    let topic_of = |s: &str| s.split('.').next().unwrap_or(s).to_owned();
+    match v {
+        serde_json::Value::Object(m) => {
+            for (k, x) in m {
+                match (k.as_str(), x) {
+                    ("topicPath" | "imageTopic" | "value", serde_json::Value::String(s))
+                        if s.starts_with('/') =>
+                    {
+                        out.push(topic_of(s))
+                    }
+                    ("topics", serde_json::Value::Object(t)) => out.extend(t.keys().cloned()),
+                    _ => collect_topics(x, out),
+                }
+            }
+        }
+        serde_json::Value::Array(a) => a.iter().for_each(|x| collect_topics(x, out)),
+        _ => {}
+    }
 }
