@@ -312,6 +312,7 @@ async fn epuckd_run(
         notifier: Notifier::from_env(),
         out,
         wheel_origin,
+        reopen_on_sighup: true,
         ..LaunchOptions::default()
     };
     // Library errors carry their cause in one line already: print them as they are.

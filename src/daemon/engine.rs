@@ -293,6 +293,11 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
         Ok(())
     }
 
+    /// Number the next run `n` (run numbers continue from an earlier session's telemetry).
+    pub fn set_next_run(&mut self, n: u32) {
+        self.next_run = n.max(1);
+    }
+
     /// The controller (tests inspect its state).
     pub fn pilot(&self) -> &P {
         &self.pilot
@@ -528,7 +533,14 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
             summary.contacts = arena.contacts();
         }
         self.say(&summary.to_string());
-        if let Err(e) = self.telemetry.run(&summary) {
+        let pose = match &self.starts {
+            RunStarts::Automatic(arena) if self.telemetry.is_on() => arena.pose(),
+            _ => None,
+        };
+        if let Err(e) = self
+            .telemetry
+            .run(&summary, self.clock.now_ns(), pose.map(|p| p.robot))
+        {
             self.telemetry_error(e);
         }
         if let Some(o) = self.observer.as_mut() {

@@ -24,9 +24,10 @@ use super::pilot::{AnyPilot, PilotError};
 use super::runs::RunLimits;
 use super::session_io::SessionIo;
 use super::shared_body::SharedBody;
+use super::signals;
 use super::sim_arena::SimArena;
 use super::state::{self, StateError};
-use super::telemetry::Telemetry;
+use super::telemetry::{Rotation, Telemetry, last_run};
 use crate::observe::{
     Heartbeat, ObserveError, ObserveOptions, Observer, SessionClock, SessionHeader,
     TELEMETRY_SCHEMA, digest, rfc3339,
@@ -50,6 +51,8 @@ pub struct LaunchOptions {
     pub sim_wrap: Option<StreamWrap>,
     /// When the runtime's timer driver started (see [`LoopSettings::wheel_origin`]).
     pub wheel_origin: Option<tokio::time::Instant>,
+    /// Reopen the telemetry file on SIGHUP (the daemon; not in tests).
+    pub reopen_on_sighup: bool,
 }
 
 impl Default for LaunchOptions {
@@ -61,6 +64,7 @@ impl Default for LaunchOptions {
             link: LinkConfig::default(),
             sim_wrap: None,
             wheel_origin: None,
+            reopen_on_sighup: false,
         }
     }
 }
@@ -201,13 +205,27 @@ pub async fn run(
                 message,
             })?;
     }
-    let telemetry = match &d.telemetry {
-        Some(p) => Telemetry::open(p).map_err(|source| LaunchError::Telemetry {
-            path: p.clone(),
-            source,
-        })?,
+    let mut telemetry = match &d.telemetry {
+        Some(p) => {
+            Telemetry::open_rotating(p, Rotation::from_mb(d.telemetry_max_mb, d.telemetry_keep))
+                .map_err(|source| LaunchError::Telemetry {
+                    path: p.clone(),
+                    source,
+                })?
+        }
         None => Telemetry::off(),
     };
+    if opts.reopen_on_sighup && telemetry.is_on() {
+        signals::reopen_on_sighup(telemetry.reopen_flag()).map_err(|source| {
+            LaunchError::Telemetry {
+                path: telemetry.path().to_owned(),
+                source,
+            }
+        })?;
+    }
+    // Run numbers continue across restarts: after the state file's, and after the last run
+    // in the telemetry file (even without a state file).
+    let first_run = runs_completed.max(d.telemetry.as_deref().and_then(last_run).unwrap_or(0)) + 1;
     let settings = loop_settings(config, pace, opts.record_timing, opts.wheel_origin);
     let mut link = opts.link.clone();
     link.reconnect_initial_ms = d.reconnect_backoff_min_ms;
@@ -227,7 +245,7 @@ pub async fn run(
                 message: e.to_string(),
             })?;
             let body = SharedBody::new(Sim::new(&world, d.seed), speed);
-            let arena = SimArena::new(body.clone(), runs_completed);
+            let arena = SimArena::new(body.clone(), first_run - 1);
             let robot = virtual_robot::shared(VirtualRobot::new(
                 body,
                 model,
@@ -288,8 +306,14 @@ pub async fn run(
         &endpoint,
         model,
         io.session().and_then(|s| s.firmware()).map(str::to_owned),
-        runs_completed + 1,
+        first_run,
     );
+    if let Err(source) = telemetry.session(&header) {
+        return Err(LaunchError::Telemetry {
+            path: telemetry.path().to_owned(),
+            source,
+        });
+    }
     let observe = ObserveOptions {
         record: d.record.clone(),
         foxglove: d.foxglove_addr()?,
@@ -310,6 +334,10 @@ pub async fn run(
         })?;
         tracing::info!("resuming from {}: {done} runs done", path.display());
     }
+    if first_run > runs_completed + 1 {
+        tracing::info!("run numbers continue from the telemetry file: run {first_run} is next");
+    }
+    daemon.set_next_run(first_run);
     let report = daemon.run(control).await?;
     Ok(Finished {
         report: Some(report),

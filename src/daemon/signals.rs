@@ -1,6 +1,9 @@
 //! Unix signals → [`Control`] requests: SIGTERM and SIGINT stop the daemon (robot stopped,
 //! state saved, telemetry flushed, exit 0); SIGUSR1 starts the next run.
 
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
 use tokio::signal::unix::{SignalKind, signal};
 use tokio::sync::mpsc;
 
@@ -25,6 +28,19 @@ pub fn forward_signals(tx: mpsc::UnboundedSender<Control>) -> std::io::Result<()
             if tx.send(c).is_err() {
                 break;
             }
+        }
+    });
+    Ok(())
+}
+
+/// SIGHUP sets `flag` (the telemetry reopens its file at the next line: logrotate's
+/// `postrotate` sends SIGHUP after moving the file away).
+pub fn reopen_on_sighup(flag: Arc<AtomicBool>) -> std::io::Result<()> {
+    let mut hup = signal(SignalKind::hangup())?;
+    tokio::spawn(async move {
+        while hup.recv().await.is_some() {
+            tracing::info!("SIGHUP: reopening the telemetry file");
+            flag.store(true, Ordering::Relaxed);
         }
     });
     Ok(())
