@@ -29,4 +29,3 @@ pub mod virtual_robot;
 pub mod daemon;
 pub mod ga;
 pub mod observe;
-pub mod plot;

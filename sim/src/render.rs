@@ -5,6 +5,7 @@
 //! (solid when closed), a red–white finish line, the trajectory in orange, the start as a green
 //! disc, the final pose as a dark disc with a heading tick, wanderers as green-grey discs,
 //! physical contacts as red rings and IR collisions (Vmax ≥ 2400) as magenta crosses.
+//! [`render_figure`] frames the picture with axes in metres, a scale bar and that legend.
 
 use image::{Rgb, RgbImage};
 
@@ -198,6 +199,64 @@ pub fn render(sim: &Sim, opts: &RenderOptions) -> RgbImage {
     cv.img
 }
 
+/// [`render`] framed for people ([`epuck_plot::map_figure`]): a title, axes in metres, a
+/// scale bar and a legend of what the picture shows (only the items present).
+pub fn render_figure(
+    sim: &Sim,
+    opts: &RenderOptions,
+    title: &str,
+) -> Result<RgbImage, epuck_plot::FigureError> {
+    use epuck_plot::{MapLegend, Mark, RGBColor};
+    let raster = render(sim, opts);
+    let b = sim.world().bounds();
+    let k = opts.px_per_m.max(10.0);
+    let (ox, oy) = (b.min[0] - opts.margin, b.min[1] - opts.margin);
+    let x = (ox, ox + f64::from(raster.width()) / k);
+    let y = (oy, oy + f64::from(raster.height()) / k);
+    let rgb = |c: [u8; 3]| RGBColor(c[0], c[1], c[2]);
+    let mut legend = Vec::new();
+    let mut item = |label: &str, colour: [u8; 3], mark: Mark| {
+        legend.push(MapLegend {
+            label: label.to_owned(),
+            colour: rgb(colour),
+            mark,
+        });
+    };
+    let first = |kind: StaticKind| sim.statics().iter().find(|s| s.kind == kind);
+    if let Some(s) = first(StaticKind::Wall) {
+        item("wall", s.colour.map(|c| c / 3), Mark::Line);
+    }
+    if let Some(s) = first(StaticKind::Obstacle) {
+        item("obstacle", s.colour, Mark::Patch);
+    }
+    if let Some(s) = first(StaticKind::Marker) {
+        item("blue marker", s.colour, Mark::Line);
+    }
+    if let Some(s) = first(StaticKind::Target) {
+        item("target", s.colour, Mark::Patch);
+    }
+    if first(StaticKind::Door).is_some() {
+        item("door (dashed: open)", [120, 70, 30], Mark::Line);
+    }
+    if sim.world().finish.is_some() {
+        item("finish line", [220, 30, 30], Mark::Line);
+    }
+    item("trajectory", [255, 140, 0], Mark::Line);
+    item("start", [0, 150, 0], Mark::Ring);
+    item("robot at the end", [50, 50, 50], Mark::Disc);
+    if !sim.wanderer_poses().is_empty() {
+        item("wandering e-puck", [130, 160, 130], Mark::Disc);
+    }
+    let tr = sim.trajectory();
+    if !tr.contacts.is_empty() {
+        item("physical contact", [230, 0, 0], Mark::Ring);
+    }
+    if !tr.ir_collisions.is_empty() {
+        item("IR collision", [200, 0, 200], Mark::Cross);
+    }
+    epuck_plot::map_figure(&raster, x, y, title, &legend)
+}
+
 /// Encode an image as PNG bytes.
 pub fn encode_png(img: &RgbImage) -> Result<Vec<u8>, image::ImageError> {
     let mut out = std::io::Cursor::new(Vec::new());
@@ -225,6 +284,19 @@ mod tests {
             assert!(img.width() > 10 && img.height() > 10);
             let png = encode_png(&img).unwrap_or_default();
             assert!(png.starts_with(b"\x89PNG"), "{name}");
+            let fig = render_figure(
+                &sim,
+                &RenderOptions {
+                    px_per_m: 50.0,
+                    margin: 0.05,
+                },
+                name,
+            )
+            .unwrap();
+            assert!(
+                fig.width() > img.width() + 200,
+                "axes and legend around the raster"
+            );
         }
     }
 }

@@ -337,18 +337,17 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
     }
     if let Some(plot) = &args.plot {
         let title = format!(
-            "{} {}X{} SEED {} LIMITS {}",
+            "GA convergence: {}, {} populations × {}, seed {}, {} limits",
             args.world,
             populations,
             size,
             args.seed,
             match limits {
-                LimitsKind::Table2 => "TABLE2",
+                LimitsKind::Table2 => "Table 2",
                 LimitsKind::Stl => "STL",
             }
         );
-        write_convergence_png(plot, &result.history, &title.to_uppercase())
-            .map_err(|e| anyhow::anyhow!("{e}"))?;
+        write_convergence_png(plot, &result.history, &title).map_err(|e| anyhow::anyhow!("{e}"))?;
     }
     let last = result.history.last();
     let wall = started.elapsed().as_secs_f64();

@@ -7,7 +7,7 @@ use std::time::Duration;
 
 use anyhow::Context;
 use epuck_sim::controller::{WanderAvoid, drive};
-use epuck_sim::render::{RenderOptions, encode_png, render};
+use epuck_sim::render::{RenderOptions, encode_png, render_figure};
 use epuck_sim::{Sim, World};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -74,13 +74,22 @@ fn render_cmd(a: RenderArgs) -> anyhow::Result<ExitCode> {
         Duration::from_secs_f64(a.seconds),
     );
     let st = sim.supervisor();
-    let img = render(
+    let title = format!(
+        "{}: wander / avoid / go-to-blue, seed {}, run {}, {:.0} s simulated",
+        world.name,
+        a.seed,
+        a.run,
+        st.sim_time.as_secs_f64()
+    );
+    let img = render_figure(
         &sim,
         &RenderOptions {
             px_per_m: a.px_per_m,
             ..RenderOptions::default()
         },
-    );
+        &title,
+    )
+    .context("drawing the figure")?;
     let png = encode_png(&img).context("encoding the PNG")?;
     epuckd::atomic::write(&a.out, &png).with_context(|| format!("{}: writing", a.out.display()))?;
     println!(

@@ -328,7 +328,7 @@ pub fn heat_map(m: &Matrices, values: &[f64], ns: u64, frame: &str) -> RawImage 
         } else {
             0.0
         };
-        data.extend_from_slice(&crate::plot::ramp(x));
+        data.extend_from_slice(&epuck_plot::ramp(x));
     }
     RawImage {
         timestamp: stamp(ns),
