@@ -124,12 +124,10 @@ async fn a_client_subscribes_to_every_channel_and_receives_on_each() {
                     _ => {}
                 }
             }
-            Message::Binary(b) => {
-                // Opcode 1 = message data: u32 subscription id, u64 timestamp, payload.
-                if b.first() == Some(&1) && b.len() >= 13 {
-                    let sub = u32::from_le_bytes(b[1..5].try_into().unwrap());
-                    received.insert(u64::from(sub));
-                }
+            // Opcode 1 = message data: u32 subscription id, u64 timestamp, payload.
+            Message::Binary(b) if b.first() == Some(&1) && b.len() >= 13 => {
+                let sub = u32::from_le_bytes(b[1..5].try_into().unwrap());
+                received.insert(u64::from(sub));
             }
             _ => {}
         }

@@ -135,7 +135,7 @@ impl Rotation {
     /// From `[daemon] telemetry_max_mb` / `telemetry_keep` (0 MB: never).
     pub fn from_mb(max_mb: f64, keep: u32) -> Self {
         Rotation {
-            max_bytes: (max_mb > 0.0).then(|| (max_mb * 1e6) as u64),
+            max_bytes: (max_mb > 0.0).then_some((max_mb * 1e6) as u64),
             keep,
         }
     }

@@ -525,7 +525,7 @@ impl Observer {
         if let Some(p) = rec.pose {
             self.sim_cycle(p, cycle, ns);
         }
-        if cycle > 0 && cycle % WORLD_EVERY == 0 {
+        if cycle > 0 && cycle.is_multiple_of(WORLD_EVERY) {
             let session = std::mem::take(&mut self.session);
             self.ch.session.log_with_meta(&session, meta(ns));
             self.session = session;
@@ -553,7 +553,7 @@ impl Observer {
             }
             self.trail.push(here);
         }
-        if cycle % WORLD_EVERY == 0 {
+        if cycle.is_multiple_of(WORLD_EVERY) {
             sim.trail.log_with_time(&scene::trail(&self.trail, ns), ns);
             if cycle > 0 {
                 self.send_world(ns);
