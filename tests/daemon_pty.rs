@@ -73,8 +73,9 @@ fn daemon_drives_the_virtual_robot_over_a_pty() {
             .expect("start the daemon"),
     );
     // A couple of seconds of 192 ms cycles over the pty.
-    wait_for("10 telemetry lines", Duration::from_secs(60), || {
-        lines(&telemetry) >= 10
+    // (The session header, then 10 cycle lines.)
+    wait_for("11 telemetry lines", Duration::from_secs(60), || {
+        lines(&telemetry) >= 11
     });
     let status = Command::new("kill")
         .arg("-TERM")
@@ -122,9 +123,15 @@ fn daemon_drives_the_virtual_robot_over_a_pty() {
     );
     // Every telemetry line is complete JSON; the state was saved on exit.
     let text = std::fs::read_to_string(&telemetry).unwrap();
-    for l in text.lines() {
+    for (i, l) in text.lines().enumerate() {
         let v: serde_json::Value = serde_json::from_str(l).expect("a JSON line");
-        assert!(v["kind"] == "cycle" || v["kind"] == "run");
+        if i == 0 {
+            // The session header (docs/telemetry.md), with the firmware banner.
+            assert_eq!(v["kind"], "session");
+            assert!(v["firmware"].as_str().unwrap().contains("Version"));
+        } else {
+            assert!(v["kind"] == "cycle" || v["kind"] == "run");
+        }
     }
     let st: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&state).unwrap()).unwrap();
