@@ -264,3 +264,21 @@ fn state_survives_a_restart_with_the_shipped_seeds() {
     );
     assert!(String::from_utf8_lossy(&second.stdout).starts_with("run 2 "));
 }
+
+#[test]
+fn bad_foxglove_address_is_named() {
+    let dir = tempfile::tempdir().unwrap();
+    daemon_support::write_seeds(&dir.path().join("seeds.json"), 1);
+    let out = epuckd(
+        dir.path(),
+        &[
+            "--transport",
+            "sim",
+            "--seeds",
+            "seeds.json",
+            "--foxglove",
+            "localhost",
+        ],
+    );
+    assert_one_line_error(&out, &["--foxglove", "localhost", "IP:PORT"]);
+}

@@ -589,6 +589,37 @@ mod tests {
     }
 
     #[test]
+    fn foxglove_address_forms() {
+        let with = |a: &str| DaemonConfig {
+            foxglove: Some(a.to_owned()),
+            ..DaemonConfig::default()
+        };
+        assert_eq!(
+            with("127.0.0.1:0").foxglove_addr().unwrap(),
+            Some("127.0.0.1:0".parse().unwrap())
+        );
+        assert_eq!(
+            with("localhost:8765").foxglove_addr().unwrap(),
+            Some("127.0.0.1:8765".parse().unwrap())
+        );
+        assert_eq!(
+            with("[::1]:8765").foxglove_addr().unwrap(),
+            Some("[::1]:8765".parse().unwrap())
+        );
+        for bad in ["localhost", "8765", "host:1", "127.0.0.1:99999"] {
+            let e = with(bad).foxglove_addr().unwrap_err();
+            assert_eq!(e.field, "foxglove", "{bad}");
+        }
+        assert_eq!(DaemonConfig::default().foxglove_addr().unwrap(), None);
+        let hb = DaemonConfig {
+            heartbeat_s: -1.0,
+            transport: Some(TransportKind::Sim),
+            ..DaemonConfig::default()
+        };
+        assert_eq!(hb.validate().unwrap_err().field, "heartbeat_s");
+    }
+
+    #[test]
     fn paths_resolve_against_the_config_dir() {
         let mut c = DaemonConfig {
             telemetry: Some("-".into()),
