@@ -104,9 +104,10 @@ pub struct Args {
     /// Record every control cycle to FILE.mcap (open it in Foxglove; docs/live-view.md).
     #[arg(long, value_name = "FILE.mcap")]
     pub record: Option<PathBuf>,
-    /// Serve the Foxglove live view (WebSocket) on IP:PORT, e.g. 127.0.0.1:8765 (port 0:
-    /// any free port, logged). Subscribe only; keep it on loopback (no authentication).
-    #[arg(long, value_name = "IP:PORT")]
+    /// Serve the Foxglove live view (WebSocket) on IP:PORT, e.g. 127.0.0.1:8765, or on
+    /// 127.0.0.1 for a bare PORT (0: any free port, logged). Subscribe only; keep it on
+    /// loopback (no authentication).
+    #[arg(long, value_name = "[IP:]PORT")]
     pub foxglove: Option<String>,
 }
 

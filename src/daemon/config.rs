@@ -189,8 +189,9 @@ pub struct DaemonConfig {
     /// Record every cycle to this MCAP file (Foxglove schemas; `docs/live-view.md`).
     #[serde(default)]
     pub record: Option<PathBuf>,
-    /// Serve the Foxglove WebSocket live view on `IP:PORT` (port 0: any free port, logged).
-    /// Use a loopback address: the protocol has no authentication.
+    /// Serve the Foxglove WebSocket live view on `IP:PORT`, or on 127.0.0.1 for a bare
+    /// `PORT` (port 0: any free port, logged). Use a loopback address: the protocol has no
+    /// authentication.
     #[serde(default)]
     pub foxglove: Option<String>,
     /// One INFO heartbeat line every this many seconds (0: none).
@@ -360,7 +361,7 @@ impl DaemonConfig {
         }
     }
 
-    /// The live-view address: `IP:PORT` or `localhost:PORT`.
+    /// The live-view address: `IP:PORT`, `localhost:PORT` or a bare `PORT` (loopback).
     pub fn foxglove_addr(&self) -> Result<Option<std::net::SocketAddr>, InvalidDaemonConfig> {
         let Some(a) = &self.foxglove else {
             return Ok(None);
@@ -368,6 +369,10 @@ impl DaemonConfig {
         let a = a.trim();
         if let Ok(addr) = a.parse() {
             return Ok(Some(addr));
+        }
+        // A bare port binds the loopback address.
+        if let Ok(port) = a.trim_start_matches(':').parse::<u16>() {
+            return Ok(Some(std::net::SocketAddr::from(([127, 0, 0, 1], port))));
         }
         match a.rsplit_once(':') {
             Some(("localhost", port)) => port
@@ -606,7 +611,12 @@ mod tests {
             with("[::1]:8765").foxglove_addr().unwrap(),
             Some("[::1]:8765".parse().unwrap())
         );
-        for bad in ["localhost", "8765", "host:1", "127.0.0.1:99999"] {
+        assert_eq!(
+            with("8765").foxglove_addr().unwrap(),
+            Some("127.0.0.1:8765".parse().unwrap()),
+            "a bare port binds loopback"
+        );
+        for bad in ["localhost", "host:1", "127.0.0.1:99999", "99999"] {
             let e = with(bad).foxglove_addr().unwrap_err();
             assert_eq!(e.field, "foxglove", "{bad}");
         }
