@@ -450,8 +450,18 @@ pub struct HeatMap {
     pub range: Option<(f64, f64)>,
 }
 
-/// Draw a [`HeatMap`]: row 0 at the top, column 0 on the left; ticks name row and column
-/// indices.
+/// Ticks at cell centres name the row / column index; other ticks stay blank.
+fn cell_label(v: &f64) -> String {
+    let r = v.round();
+    if (v - r).abs() < 1e-6 && r >= 0.0 {
+        format!("{r:.0}")
+    } else {
+        String::new()
+    }
+}
+
+/// Draw a [`HeatMap`]: row 0 at the top, column 0 on the left; ticks at the cell centres
+/// name row and column indices.
 pub fn heat_map_figure(width: u32, height: u32, h: &HeatMap) -> Result<RgbImage, FigureError> {
     let (lo, hi) = h.range.unwrap_or_else(|| {
         h.values
@@ -477,17 +487,17 @@ pub fn heat_map_figure(width: u32, height: u32, h: &HeatMap) -> Result<RgbImage,
             .margin(10)
             .x_label_area_size(44)
             .y_label_area_size(60)
-            .build_cartesian_2d(0.0..cols as f64, rows as f64..0.0)
+            .build_cartesian_2d(-0.5..cols as f64 - 0.5, rows as f64 - 0.5..-0.5)
             .map_err(err)?;
         chart
             .configure_mesh()
             .disable_mesh()
             .x_desc(h.x_label.as_str())
             .y_desc(h.y_label.as_str())
-            .x_labels(cols.min(20))
-            .y_labels(rows.min(20))
-            .x_label_formatter(&|v| format!("{:.0}", v.floor()))
-            .y_label_formatter(&|v| format!("{:.0}", v.floor()))
+            .x_labels(cols.min(20) + 1)
+            .y_labels(rows.min(20) + 1)
+            .x_label_formatter(&cell_label)
+            .y_label_formatter(&cell_label)
             .label_style((FONT, TICK_PX))
             .axis_desc_style((FONT, LABEL_PX))
             .draw()
@@ -502,10 +512,8 @@ pub fn heat_map_figure(width: u32, height: u32, h: &HeatMap) -> Result<RgbImage,
                     } else {
                         RGBColor(190, 190, 190)
                     };
-                    Rectangle::new(
-                        [(c as f64, r as f64), (c as f64 + 1.0, r as f64 + 1.0)],
-                        colour.filled(),
-                    )
+                    let (x, y) = (c as f64, r as f64);
+                    Rectangle::new([(x - 0.5, y - 0.5), (x + 0.5, y + 0.5)], colour.filled())
                 })
             }))
             .map_err(err)?;
