@@ -28,3 +28,4 @@ pub mod virtual_robot;
 
 pub mod daemon;
 pub mod ga;
+pub mod observe;

@@ -340,3 +340,21 @@ fn an_unwritable_state_path_is_refused_at_start() {
     assert_one_line_error(&out, &["no/such/dir/state.json", "not writable"]);
     assert_eq!(out.status.code(), Some(1));
 }
+
+#[test]
+fn bad_foxglove_address_is_named() {
+    let dir = tempfile::tempdir().unwrap();
+    daemon_support::write_seeds(&dir.path().join("seeds.json"), 1);
+    let out = epuckd(
+        dir.path(),
+        &[
+            "--transport",
+            "sim",
+            "--seeds",
+            "seeds.json",
+            "--foxglove",
+            "localhost",
+        ],
+    );
+    assert_one_line_error(&out, &["--foxglove", "localhost", "IP:PORT"]);
+}

@@ -104,6 +104,14 @@ pub struct Args {
     /// Sim only: the physics backend (overrides `[sim] physics`; docs/physics.md).
     #[arg(long, value_name = "kinematic|rapier")]
     pub physics: Option<epuck_sim::Physics>,
+    /// Record every control cycle to FILE.mcap (open it in Foxglove; docs/live-view.md).
+    #[arg(long, value_name = "FILE.mcap")]
+    pub record: Option<PathBuf>,
+    /// Serve the Foxglove live view (WebSocket) on IP:PORT, e.g. 127.0.0.1:8765, or on
+    /// 127.0.0.1 for a bare PORT (0: any free port, logged). Subscribe only; keep it on
+    /// loopback (no authentication).
+    #[arg(long, value_name = "[IP:]PORT")]
+    pub foxglove: Option<String>,
 }
 
 /// A fully resolved daemon configuration and where it came from.
@@ -147,6 +155,8 @@ fn cli_flag(args: &Args, field: &str) -> Option<&'static str> {
         "runs" => args.runs.is_some(),
         "fast" => args.fast,
         "speed" => args.speed.is_some(),
+        "record" => args.record.is_some(),
+        "foxglove" => args.foxglove.is_some(),
         _ => false,
     };
     let flag = match field {
@@ -163,6 +173,8 @@ fn cli_flag(args: &Args, field: &str) -> Option<&'static str> {
         "runs" => "--runs",
         "fast" => "--fast",
         "speed" => "--speed",
+        "record" => "--record",
+        "foxglove" => "--foxglove",
         _ => return None,
     };
     given.then_some(flag)
@@ -225,6 +237,12 @@ pub fn resolve(args: &Args) -> anyhow::Result<Resolved> {
     if let Some(n) = args.runs {
         d.runs = Some(n);
     }
+    if let Some(r) = &args.record {
+        d.record = Some(r.clone());
+    }
+    if let Some(f) = &args.foxglove {
+        d.foxglove = Some(f.clone());
+    }
     if args.fast {
         d.fast = true;
         d.speed = None;
@@ -281,6 +299,7 @@ async fn epuckd_run(
         notifier: Notifier::from_env(),
         out,
         wheel_origin,
+        reopen_on_sighup: true,
         ..LaunchOptions::default()
     };
     // Library errors carry their cause in one line already: print them as they are, and

@@ -103,6 +103,15 @@ const fn default_backoff_max_ms() -> u64 {
 const fn default_tcp_port() -> u16 {
     1000
 }
+const fn default_heartbeat_s() -> f64 {
+    30.0
+}
+const fn default_telemetry_max_mb() -> f64 {
+    100.0
+}
+const fn default_telemetry_keep() -> u32 {
+    5
+}
 
 /// The `[daemon]` section: everything the command line can set, plus the loop's knobs.
 ///
@@ -182,6 +191,23 @@ pub struct DaemonConfig {
     /// exit status 2; 0 = never give up (a robot that is switched off is waited for).
     #[serde(default)]
     pub reconnect_attempts: u32,
+    /// Record every cycle to this MCAP file (Foxglove schemas; `docs/live-view.md`).
+    #[serde(default)]
+    pub record: Option<PathBuf>,
+    /// Serve the Foxglove WebSocket live view on `IP:PORT`, or on 127.0.0.1 for a bare
+    /// `PORT` (port 0: any free port, logged). Use a loopback address: the protocol has no
+    /// authentication.
+    #[serde(default)]
+    pub foxglove: Option<String>,
+    /// One INFO heartbeat line every this many seconds (0: none).
+    #[serde(default = "default_heartbeat_s")]
+    pub heartbeat_s: f64,
+    /// Rotate the telemetry file when it exceeds this many MB (0: never).
+    #[serde(default = "default_telemetry_max_mb")]
+    pub telemetry_max_mb: f64,
+    /// Rotated telemetry files kept (`FILE.1` newest … `FILE.N`).
+    #[serde(default = "default_telemetry_keep")]
+    pub telemetry_keep: u32,
 }
 
 impl Default for DaemonConfig {
@@ -210,6 +236,11 @@ impl Default for DaemonConfig {
             reconnect_backoff_max_ms: default_backoff_max_ms(),
             tcp_port: default_tcp_port(),
             reconnect_attempts: 0,
+            record: None,
+            foxglove: None,
+            heartbeat_s: default_heartbeat_s(),
+            telemetry_max_mb: default_telemetry_max_mb(),
+            telemetry_keep: default_telemetry_keep(),
         }
     }
 }
@@ -280,6 +311,9 @@ impl DaemonConfig {
             fix(p);
         }
         if let Some(p) = self.state.as_mut() {
+            fix(p);
+        }
+        if let Some(p) = self.record.as_mut() {
             fix(p);
         }
         if self.world.ends_with(".toml") {
@@ -361,6 +395,31 @@ impl DaemonConfig {
         }
     }
 
+    /// The live-view address: `IP:PORT`, `localhost:PORT` or a bare `PORT` (loopback).
+    pub fn foxglove_addr(&self) -> Result<Option<std::net::SocketAddr>, InvalidDaemonConfig> {
+        let Some(a) = &self.foxglove else {
+            return Ok(None);
+        };
+        let a = a.trim();
+        if let Ok(addr) = a.parse() {
+            return Ok(Some(addr));
+        }
+        // A bare port binds the loopback address.
+        if let Ok(port) = a.trim_start_matches(':').parse::<u16>() {
+            return Ok(Some(std::net::SocketAddr::from(([127, 0, 0, 1], port))));
+        }
+        match a.rsplit_once(':') {
+            Some(("localhost", port)) => port
+                .parse::<u16>()
+                .map(|p| Some(std::net::SocketAddr::from(([127, 0, 0, 1], p))))
+                .map_err(|_| invalid("foxglove", format!("{a:?}: bad port"))),
+            _ => Err(invalid(
+                "foxglove",
+                format!("{a:?} is not IP:PORT (e.g. 127.0.0.1:8765)"),
+            )),
+        }
+    }
+
     /// The control period.
     pub fn period(&self) -> Duration {
         Duration::from_millis(self.period_ms)
@@ -425,6 +484,19 @@ impl DaemonConfig {
             return Err(invalid(
                 "out_of_view_next_run_s",
                 format!("{s} is outside its allowed interval (0, ∞) s"),
+            ));
+        }
+        self.foxglove_addr()?;
+        if !(self.heartbeat_s.is_finite() && self.heartbeat_s >= 0.0) {
+            return Err(invalid(
+                "heartbeat_s",
+                format!("{} is not a time ≥ 0", self.heartbeat_s),
+            ));
+        }
+        if !(self.telemetry_max_mb.is_finite() && self.telemetry_max_mb >= 0.0) {
+            return Err(invalid(
+                "telemetry_max_mb",
+                format!("{} is not a size ≥ 0", self.telemetry_max_mb),
             ));
         }
         if self.reconnect_backoff_min_ms == 0
@@ -576,6 +648,42 @@ mod tests {
             ..DaemonConfig::default()
         };
         assert_eq!(c.validate().unwrap_err().field, "fast");
+    }
+
+    #[test]
+    fn foxglove_address_forms() {
+        let with = |a: &str| DaemonConfig {
+            foxglove: Some(a.to_owned()),
+            ..DaemonConfig::default()
+        };
+        assert_eq!(
+            with("127.0.0.1:0").foxglove_addr().unwrap(),
+            Some("127.0.0.1:0".parse().unwrap())
+        );
+        assert_eq!(
+            with("localhost:8765").foxglove_addr().unwrap(),
+            Some("127.0.0.1:8765".parse().unwrap())
+        );
+        assert_eq!(
+            with("[::1]:8765").foxglove_addr().unwrap(),
+            Some("[::1]:8765".parse().unwrap())
+        );
+        assert_eq!(
+            with("8765").foxglove_addr().unwrap(),
+            Some("127.0.0.1:8765".parse().unwrap()),
+            "a bare port binds loopback"
+        );
+        for bad in ["localhost", "host:1", "127.0.0.1:99999", "99999"] {
+            let e = with(bad).foxglove_addr().unwrap_err();
+            assert_eq!(e.field, "foxglove", "{bad}");
+        }
+        assert_eq!(DaemonConfig::default().foxglove_addr().unwrap(), None);
+        let hb = DaemonConfig {
+            heartbeat_s: -1.0,
+            transport: Some(TransportKind::Sim),
+            ..DaemonConfig::default()
+        };
+        assert_eq!(hb.validate().unwrap_err().field, "heartbeat_s");
     }
 
     #[test]

@@ -24,9 +24,14 @@ use super::pilot::{AnyPilot, PilotError};
 use super::runs::RunLimits;
 use super::session_io::SessionIo;
 use super::shared_body::SharedBody;
+use super::signals;
 use super::sim_arena::SimArena;
 use super::state::{self, StateError};
-use super::telemetry::Telemetry;
+use super::telemetry::{Rotation, Telemetry, last_run};
+use crate::observe::{
+    Heartbeat, ObserveError, ObserveOptions, Observer, SessionClock, SessionHeader,
+    TELEMETRY_SCHEMA, digest, rfc3339,
+};
 
 /// A hook that wraps the virtual robot's end of each new loopback stream (tests: fault
 /// injection, recording the bytes the robot receives).
@@ -46,6 +51,8 @@ pub struct LaunchOptions {
     pub sim_wrap: Option<StreamWrap>,
     /// When the runtime's timer driver started (see [`LoopSettings::wheel_origin`]).
     pub wheel_origin: Option<tokio::time::Instant>,
+    /// Reopen the telemetry file on SIGHUP (the daemon; not in tests).
+    pub reopen_on_sighup: bool,
 }
 
 impl Default for LaunchOptions {
@@ -57,6 +64,7 @@ impl Default for LaunchOptions {
             link: LinkConfig::default(),
             sim_wrap: None,
             wheel_origin: None,
+            reopen_on_sighup: false,
         }
     }
 }
@@ -118,6 +126,9 @@ pub enum LaunchError {
         /// Why.
         source: std::io::Error,
     },
+    /// The recording or the live view could not start.
+    #[error(transparent)]
+    Observe(#[from] ObserveError),
     /// The loop ended with an error.
     #[error(transparent)]
     Daemon(#[from] DaemonError),
@@ -246,13 +257,27 @@ pub async fn run(
                 message,
             })?;
     }
-    let telemetry = match &d.telemetry {
-        Some(p) => Telemetry::open(p).map_err(|source| LaunchError::Telemetry {
-            path: p.clone(),
-            source,
-        })?,
+    let mut telemetry = match &d.telemetry {
+        Some(p) => {
+            Telemetry::open_rotating(p, Rotation::from_mb(d.telemetry_max_mb, d.telemetry_keep))
+                .map_err(|source| LaunchError::Telemetry {
+                    path: p.clone(),
+                    source,
+                })?
+        }
         None => Telemetry::off(),
     };
+    if opts.reopen_on_sighup && telemetry.is_on() {
+        signals::reopen_on_sighup(telemetry.reopen_flag()).map_err(|source| {
+            LaunchError::Telemetry {
+                path: telemetry.path().to_owned(),
+                source,
+            }
+        })?;
+    }
+    // Run numbers continue across restarts: after the state file's, and after the last run
+    // in the telemetry file (even without a state file).
+    let first_run = runs_completed.max(d.telemetry.as_deref().and_then(last_run).unwrap_or(0)) + 1;
     let settings = loop_settings(config, pace, opts.record_timing, opts.wheel_origin);
     let mut link = opts.link.clone();
     link.reconnect_initial_ms = d.reconnect_backoff_min_ms;
@@ -272,7 +297,7 @@ pub async fn run(
                 message: e.to_string(),
             })?;
             let body = SharedBody::new(Sim::with_config(&world, d.seed, config.sim), speed);
-            let arena = SimArena::new(body.clone(), runs_completed);
+            let arena = SimArena::new(body.clone(), first_run - 1);
             let robot = virtual_robot::shared(VirtualRobot::new(
                 body,
                 model,
@@ -331,7 +356,30 @@ pub async fn run(
         );
     }
 
-    let mut daemon = Daemon::new(settings, pilot, io, starts, telemetry, notifier, opts.out);
+    let header = session_header(
+        config,
+        &endpoint,
+        model,
+        io.session().and_then(|s| s.firmware()).map(str::to_owned),
+        first_run,
+    );
+    if let Err(source) = telemetry.session(&header) {
+        return Err(LaunchError::Telemetry {
+            path: telemetry.path().to_owned(),
+            source,
+        });
+    }
+    let observe = ObserveOptions {
+        record: d.record.clone(),
+        foxglove: d.foxglove_addr()?,
+        session: serde_json::to_value(&header).unwrap_or_default(),
+        matrices: pilot.matrices().is_some(),
+        sim_world: (endpoint == Endpoint::Sim).then(|| d.world.clone()),
+    };
+    let observer = Observer::start(observe).await?;
+    let heartbeat = Heartbeat::new(Some(Duration::from_secs_f64(d.heartbeat_s)));
+    let mut daemon = Daemon::new(settings, pilot, io, starts, telemetry, notifier, opts.out)
+        .with_observers(observer, heartbeat);
     if let Some(st) = resumed {
         let path = d.state.clone().unwrap_or_default();
         let done = st.runs_completed;
@@ -341,11 +389,55 @@ pub async fn run(
         })?;
         tracing::info!("resuming from {}: {done} runs done", path.display());
     }
+    if first_run > runs_completed + 1 {
+        tracing::info!("run numbers continue from the telemetry file: run {first_run} is next");
+    }
+    daemon.set_next_run(first_run);
     let report = daemon.run(control).await?;
     Ok(Finished {
         report: Some(report),
         pilot: daemon.into_pilot(),
     })
+}
+
+/// The session header: robot, link, firmware banner, controller, digests of the seeds file
+/// and of the effective configuration, start time.
+fn session_header(
+    config: &Config,
+    endpoint: &Endpoint,
+    model: RobotModel,
+    firmware: Option<String>,
+    first_run: u32,
+) -> SessionHeader {
+    let d = &config.daemon;
+    let clock = SessionClock::start();
+    let seeded = d.system.is_seeded();
+    let seeds_digest = seeded
+        .then(|| std::fs::read(&d.seeds).ok().map(|b| digest(&b)))
+        .flatten();
+    SessionHeader {
+        schema: TELEMETRY_SCHEMA,
+        epuckd: env!("CARGO_PKG_VERSION"),
+        start: rfc3339(clock.start_ns()),
+        start_ns: clock.start_ns(),
+        robot: match model {
+            RobotModel::Epuck1 => "epuck1",
+            RobotModel::Epuck2 => "epuck2",
+        }
+        .to_owned(),
+        link: match endpoint {
+            Endpoint::Serial(p) => format!("serial:{}", p.display()),
+            Endpoint::Tcp(a) => format!("tcp:{a}"),
+            Endpoint::Sim => format!("sim:{}", d.world),
+        },
+        firmware,
+        system: d.system.name().to_owned(),
+        seeds: seeded.then(|| d.seeds.display().to_string()),
+        seeds_digest,
+        config_digest: digest(&serde_json::to_vec(config).unwrap_or_default()),
+        seed: d.seed,
+        first_run,
+    }
 }
 
 fn manual(out_of_view_s: Option<f64>) -> RunStarts {
