@@ -111,7 +111,10 @@ pub struct AisConfig {
     pub clone_floor_enabled: bool,
     /// The clone floor (0).
     pub clone_floor: f64,
-    /// Include the antibody's own set `i = n` in eqs 9, 10 (algorithm-notes §10 #10: yes).
+    /// Include the first-stage winner's own set `i = n` in eqs 9, 10. The paper (§5.2)
+    /// compares α's idiotope "with the paratopes of the other antibodies" and its paratope
+    /// "with the idiotopes of the others", so the default is `false`: for α, ε = δ = 0 and
+    /// `(S_nm)_2 = P_nm`. `true` lets α stimulate itself by up to `k1·C²` (β = α almost always).
     pub self_interaction: bool,
     /// Lowest P (§5.3: 0).
     pub p_min: f64,
@@ -148,7 +151,7 @@ impl Default for AisConfig {
             k3: 0.0,
             clone_floor_enabled: true,
             clone_floor: 0.0,
-            self_interaction: true,
+            self_interaction: false,
             p_min: 0.0,
             p_max: 1.0,
             rescale: true,

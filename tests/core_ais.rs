@@ -53,15 +53,20 @@ fn close(a: f64, b: f64, tol: f64) -> bool {
     (a - b).abs() <= tol
 }
 
+/// Paper §5.2: "This involves comparing the idiotope of α with the paratopes of the *other*
+/// antibodies to determine how much each is stimulated, and comparing the paratope of α with
+/// the idiotopes of *the others* to calculate how much each should be suppressed." So α's own
+/// row of the worked example (algorithm-notes §6.3) has ε = δ = 0 and S₂ = P.
 #[test]
 fn worked_example_reproduced_to_four_decimals() {
     let mut net = example(0.55);
+    assert!(!net.config().self_interaction, "the default excludes α's own set");
     // α = set 1 (P = 0.70), j_n = 1
     assert_eq!(net.first_stage(0), 1);
-    // (ε, δ) before the selection changes C
+    // (ε, δ) before the selection changes C; α's row (set 1) is zero
     let want_eps_del = [
         (0.0332, 0.2148),
-        (0.2158, 0.1504),
+        (0.0, 0.0),
         (0.1328, 0.2793),
         (0.2656, 0.1504),
         (0.1660, 0.1289),
@@ -72,10 +77,10 @@ fn worked_example_reproduced_to_four_decimals() {
         assert!(close(del, *d, 1e-4), "δ_{i}0 = {del}");
     }
     let sel = net.select(0);
-    let s2 = [0.2184, 0.7654, -0.0465, 0.6652, 0.6871];
-    let n_after = [1021.8, 1076.5, 995.4, 1066.5, 1068.7];
-    let c_after = [0.63501, 0.66901, 0.61855, 0.66278, 0.66414];
-    let lambda = [0.13866, 0.51208, -0.02875, 0.44091, 0.45634];
+    let s2 = [0.2184, 0.7000, -0.0465, 0.6652, 0.6871];
+    let n_after = [1021.8, 1070.0, 995.4, 1066.5, 1068.7];
+    let c_after = [0.63512, 0.66505, 0.61865, 0.66289, 0.66425];
+    let lambda = [0.13868, 0.46554, -0.02876, 0.44098, 0.45641];
     for i in 0..5 {
         let s = net.last_strengths()[i];
         let c = net.concentrations()[(i, 0)];
@@ -84,6 +89,8 @@ fn worked_example_reproduced_to_four_decimals() {
         assert!(close(c, c_after[i], 1e-4), "C_{i}0 = {c}");
         assert!(close(c * s, lambda[i], 1e-4), "λ_{i} = {}", c * s);
     }
+    // α's S₂ is exactly its P
+    assert_eq!(net.last_strengths()[1], 0.70);
     // untouched antibodies keep N = 1000; every C is renormalised (eq 8)
     assert_eq!(net.clones()[(0, 1)], 1000.0);
     let total: f64 = net.concentrations().sum();
@@ -102,12 +109,46 @@ fn worked_example_beta_differs_from_alpha() {
     assert!(sel.is_difference());
     let s3 = net.last_strengths()[3];
     assert!(close(s3, 0.7952, 1e-4), "S2_3 = {s3}");
+    assert_eq!(net.last_strengths()[1], 0.70, "α's S₂ = P");
     let l3 = net.concentrations()[(3, 0)] * s3;
     let l1 = net.concentrations()[(1, 0)] * net.last_strengths()[1];
-    assert!(close(l3, 0.53332, 1e-4), "λ_3 = {l3}");
-    assert!(close(l1, 0.51191, 1e-4), "λ_1 = {l1}");
+    assert!(close(l3, 0.53341, 1e-4), "λ_3 = {l3}");
+    assert!(close(l1, 0.46539, 1e-4), "λ_1 = {l1}");
     assert_eq!(net.counters().differences, 1);
     assert_eq!(net.counters().difference_rate(), Some(1.0));
+}
+
+/// The literal reading the project used before (`self_interaction = true`, not the text):
+/// α stimulates itself (ε_10 = k1 (1 − P_11) C² = 0.2158), raising its S₂ from 0.70 to 0.7654.
+#[test]
+fn self_interaction_knob_lets_alpha_stimulate_itself() {
+    let mut p = EXAMPLE_P;
+    p[24] = 0.55;
+    let mut rng = ChaCha8Rng::seed_from_u64(0);
+    let abs = random_sets(5, 8, &mut rng);
+    let cfg = AisConfig {
+        self_interaction: true,
+        ..AisConfig::default()
+    };
+    let mut net = IdiotypicNetwork::from_parts(
+        cfg,
+        System::Sie,
+        AntigenScheme::Eight,
+        LimitsKind::Table2,
+        abs,
+        DMatrix::from_row_slice(5, 8, &p),
+        &mut rng,
+    )
+    .unwrap();
+    net.set_idiotope(&[Some(2), Some(1), Some(4), Some(1), Some(7)]);
+    let (eps, del) = net.stimulation_suppression(1, 1);
+    assert!(close(eps, 0.2158, 1e-4) && close(del, 0.1504, 1e-4), "{eps} {del}");
+    let sel = net.select(0);
+    assert_eq!((sel.alpha, sel.beta), (1, 1));
+    let s1 = net.last_strengths()[1];
+    assert!(close(s1, 0.7654, 1e-4), "S2_1 = {s1}");
+    let l1 = net.concentrations()[(1, 0)] * s1;
+    assert!(close(l1, 0.51208, 1e-4), "λ_1 = {l1}");
 }
 
 #[test]
