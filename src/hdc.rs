@@ -9,7 +9,7 @@
 //! | antigen | behaviour |
 //! |---|---|
 //! | 0 target unseen | wander both, S = 300, F = Rf = 20, A = Ra = 40 |
-//! | 1 target seen | track markers, S = 300, A = 20 |
+//! | 1 target seen | the same wander (the paper's HDC); with `track_target`: track markers, S = 300, A = 20 |
 //! | near right / left | forward turn away from the obstacle, S = 200, A = 150 (obstacle right → slow the left wheel) |
 //! | near rear | straight on at 300 |
 //! | near left and right (9 antigens) | straight on at the near speed |
@@ -17,7 +17,12 @@
 //! | collision rear | forward at the collision speed, held 3 steps |
 //!
 //! While an escape is held the controller keeps reversing unless a new collision restarts
-//! the hold.
+//! the hold. The run ends when the stop test (§6.4) fires, as for every controller.
+//!
+//! §3 describes the HDC's search as "a simple random wander to search for the target": it
+//! never steers towards the target and reaches it by chance, which fits its long mean times
+//! and 17–25 % time-outs in Tables 8 and 10. That is the default; `track_target = true` gives
+//! the stronger controller that steers towards a seen target (an extension, not the paper's).
 
 use serde::{Deserialize, Serialize};
 
@@ -38,7 +43,10 @@ pub struct HdcConfig {
     pub wander_right_frequency: u16,
     /// Wander right-turn angle Ra, % (40).
     pub wander_right_angle: u16,
-    /// Target tracking speed S (300).
+    /// Steer towards a seen target (antigen 1) with track markers (default false: the paper's
+    /// HDC wanders on antigen 1 too, §3).
+    pub track_target: bool,
+    /// Target tracking speed S (300; only with `track_target`).
     pub track_speed: u16,
     /// Target tracking angle A, % (20).
     pub track_angle: u16,
@@ -64,6 +72,7 @@ impl Default for HdcConfig {
             wander_left_angle: 40,
             wander_right_frequency: 20,
             wander_right_angle: 40,
+            track_target: false,
             track_speed: 300,
             track_angle: 20,
             near_speed: 200,
@@ -170,16 +179,18 @@ impl HdcPolicy {
                 return escape;
             }
         }
+        let wander = ab(
+            AntibodyType::WanderBoth,
+            c.wander_speed,
+            Some(c.wander_left_frequency),
+            Some(c.wander_left_angle),
+            None,
+            Some(c.wander_right_frequency),
+            Some(c.wander_right_angle),
+        );
         match percept.kind {
-            AntigenKind::TargetUnseen => ab(
-                AntibodyType::WanderBoth,
-                c.wander_speed,
-                Some(c.wander_left_frequency),
-                Some(c.wander_left_angle),
-                None,
-                Some(c.wander_right_frequency),
-                Some(c.wander_right_angle),
-            ),
+            AntigenKind::TargetUnseen => wander,
+            AntigenKind::TargetSeen if !c.track_target => wander,
             AntigenKind::TargetSeen => ab(
                 AntibodyType::TrackMarkers,
                 c.track_speed,
@@ -220,7 +231,7 @@ impl HdcPolicy {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::antigen::AntigenScheme;
+    use crate::antigen::{AntigenScheme, TargetView, Zone};
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
 
@@ -232,6 +243,64 @@ mod tests {
             vmax: 0,
             target: None,
         }
+    }
+
+    fn seen(zone: Zone, column: u16) -> Percept {
+        let kind = AntigenKind::TargetSeen;
+        Percept {
+            antigen: kind.code(AntigenScheme::Eight),
+            kind,
+            imax: 0,
+            vmax: 0,
+            target: Some(TargetView {
+                seen: true,
+                blob_px: 6,
+                centroid: Some(f32::from(column)),
+                column: Some(column),
+                zone: Some(zone),
+                blue_px: 6,
+                width: 15,
+            }),
+        }
+    }
+
+    /// With `track_target` off (the default, §3's "simple random wander") the wheel speeds
+    /// on antigen 1 do not depend on where the target is: the same RNG stream gives the same
+    /// speeds for a target on the left, in the centre, on the right and for no target at all,
+    /// so the HDC never steers towards it.
+    #[test]
+    fn never_steers_towards_the_target_unless_tracking() {
+        let cfg = HdcConfig::default();
+        assert!(!cfg.track_target);
+        let run = |cfg: &HdcConfig, p: &Percept| {
+            let mut h = HdcPolicy::new(cfg.clone());
+            let mut rng = ChaCha8Rng::seed_from_u64(7);
+            (0..2000)
+                .map(|_| {
+                    h.behaviour(p)
+                        .wheel_speeds(p, HdcPolicy::STATIC_TURN, &mut rng)
+                })
+                .collect::<Vec<_>>()
+        };
+        let unseen = run(&cfg, &p(AntigenKind::TargetUnseen));
+        let left = run(&cfg, &seen(Zone::Left, 1));
+        let centre = run(&cfg, &seen(Zone::Centre, 7));
+        let right = run(&cfg, &seen(Zone::Right, 13));
+        assert_eq!(left, unseen);
+        assert_eq!(centre, unseen);
+        assert_eq!(right, unseen);
+        // and the wander turns both ways
+        assert!(left.iter().any(|w| w.left < w.right));
+        assert!(left.iter().any(|w| w.left > w.right));
+        // the knob: tracking turns towards a target on the left (left wheel slower) on average
+        let track = HdcConfig {
+            track_target: true,
+            ..HdcConfig::default()
+        };
+        let tl = run(&track, &seen(Zone::Left, 1));
+        let turn: f64 = tl.iter().map(|w| w.right - w.left).sum();
+        assert!(turn > 0.0, "tracking should turn left: {turn}");
+        assert_ne!(tl, left);
     }
 
     #[test]
