@@ -11,6 +11,7 @@
 
 pub mod atomic;
 pub mod frame;
+pub mod plotfont;
 
 pub mod ais;
 pub mod antibody;

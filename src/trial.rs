@@ -79,6 +79,23 @@ pub fn run_stl_trial<C: Controller + ?Sized>(
     sim: &mut Sim,
     settings: &TrialSettings,
 ) -> TrialResult {
+    run_stl_trial_observed(controller, sim, settings, |_, _| {})
+}
+
+/// [`run_stl_trial`] that shows every step to `observe`: the simulator as the controller
+/// saw it (pose and time *before* the step's command is driven) and the step (command and
+/// [`StepRecord`](crate::controller::StepRecord)). The trace, the renderer and the
+/// experiments' per-set tallies use this, so they watch the very loop the results come from.
+pub fn run_stl_trial_observed<C, F>(
+    controller: &mut C,
+    sim: &mut Sim,
+    settings: &TrialSettings,
+    mut observe: F,
+) -> TrialResult
+where
+    C: Controller + ?Sized,
+    F: FnMut(&Sim, &crate::controller::Step),
+{
     let limits = settings.limits;
     let mut tracker = RunTracker::new(limits, 1);
     let start = sim.sim_time();
@@ -93,6 +110,7 @@ pub fn run_stl_trial<C: Controller + ?Sized>(
         if let Some(cmd) = command {
             sim.set_wheel_speeds(cmd.left, cmd.right);
         }
+        observe(sim, &step);
         let found = step.record.target_found;
         if !found {
             sim.advance(CONTROL_PERIOD);
@@ -123,6 +141,75 @@ pub fn run_stl_trial<C: Controller + ?Sized>(
         cycles: s.cycles,
         difference_rate: s.idiotypic_difference_rate,
     }
+}
+
+/// One control step of a trial as the controller saw it: the time and pose at the reading,
+/// and the step's telemetry (antigen, α, β, the scored antibody, P and C of the antigen's
+/// column, penalties). `experiments trace` writes these as CSV and `epuckd sim render`
+/// colours the trajectory with them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TracePoint {
+    /// Seconds since the start of the run.
+    pub t_s: f64,
+    /// The robot's pose at the reading.
+    pub pose: epuck_sim::Pose,
+    /// The step's telemetry.
+    pub record: crate::controller::StepRecord,
+}
+
+/// Per-run tallies of what an AIS controller did: how often each set acted per antigen, the
+/// penalties, and the antibody each antigen started with.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ActingTally {
+    /// `acted[antigen][set]`: steps in which `set`'s antibody acted (β) for `antigen`.
+    pub acted: Vec<Vec<u64>>,
+    /// `first[antigen]`: the acting set the first time the antigen was presented.
+    pub first: Vec<Option<usize>>,
+    /// §5.3 penalties applied.
+    pub penalties: u64,
+    /// Steps with α ≠ β.
+    pub differences: u64,
+    /// Steps.
+    pub steps: u64,
+}
+
+impl ActingTally {
+    /// Count one step.
+    pub fn observe(&mut self, record: &crate::controller::StepRecord) {
+        self.steps += 1;
+        self.penalties += u64::from(record.penalised);
+        self.differences += u64::from(record.idiotypic_difference);
+        let Some(beta) = record.beta else { return };
+        let m = usize::from(record.antigen);
+        if self.acted.len() <= m {
+            self.acted.resize(m + 1, Vec::new());
+            self.first.resize(m + 1, None);
+        }
+        let row = &mut self.acted[m];
+        if row.len() <= beta {
+            row.resize(beta + 1, 0);
+        }
+        row[beta] += 1;
+        self.first[m].get_or_insert(beta);
+    }
+}
+
+/// Run one trial and keep every step ([`run_stl_trial_observed`]).
+pub fn trace_stl_trial<C: Controller + ?Sized>(
+    controller: &mut C,
+    sim: &mut Sim,
+    settings: &TrialSettings,
+) -> (TrialResult, Vec<TracePoint>) {
+    let mut points = Vec::new();
+    let start = sim.sim_time();
+    let r = run_stl_trial_observed(controller, sim, settings, |sim, step| {
+        points.push(TracePoint {
+            t_s: sim.sim_time().saturating_sub(start).as_secs_f64(),
+            pose: sim.pose(),
+            record: step.record.clone(),
+        });
+    });
+    (r, points)
 }
 
 #[cfg(test)]

@@ -8,8 +8,13 @@
 //! * [`stats`] — two-tailed t-tests (Student and Welch) and summaries;
 //! * [`paper`] — the paper's Tables 6–10 as data;
 //! * [`report`] — the markdown report with our tables beside the paper's and the verdicts;
-//! * [`plots`] — box plots and GA convergence plots as PNG.
+//! * [`plots`] — box plots and GA convergence plots as PNG;
+//! * [`heatmap`] — heat maps (plotters, bundled font) for the calibration grids;
+//! * [`calibrate`] — `experiments calibrate`: the clone-dynamics grids (b × k3, k1 × k2);
+//! * [`trace`] — `experiments trace`: the per-step record of one STL trial.
 
+pub mod calibrate;
+pub mod heatmap;
 pub mod ltl;
 pub mod paper;
 pub mod plan;
@@ -18,3 +23,4 @@ pub mod record;
 pub mod report;
 pub mod run;
 pub mod stats;
+pub mod trace;

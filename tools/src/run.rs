@@ -15,7 +15,6 @@ use epuckd::ais::{IdiotypicNetwork, System};
 use epuckd::antibody::Antibody;
 use epuckd::antigen::AntigenScheme;
 use epuckd::config::Config;
-use epuckd::controller::{AisController, Controller, HandDesignedController};
 use epuckd::seeds::SeedsFile;
 use epuckd::trial::{TrialSettings, run_stl_trial};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -163,26 +162,32 @@ impl StlInputs<'_> {
         let seed = spec.seed(base);
         let layout_seed = spec.layout_seed(base);
         let cfg = &self.configs[&experiment];
-        let (mut controller, digest): (Box<dyn Controller>, String) =
-            match (ais_system(system), set) {
-                (None, _) => (Box::new(HandDesignedController::new(cfg, seed)), "-".into()),
-                (Some(sys), SetId::None) => {
-                    let seeds = self.seeds(experiment)?;
-                    let c = AisController::for_system(cfg, sys, Some(&seeds.file), seed)
-                        .with_context(|| format!("{spec:?}: cannot build the network"))?;
-                    (Box::new(c), seeds.digest())
-                }
-                (Some(_), _) => {
-                    let net = self
-                        .random_sets
-                        .get(&(experiment, system, set))
-                        .with_context(|| format!("{spec:?}: no random set"))?;
-                    (
-                        Box::new(AisController::new(cfg, net.clone(), seed)),
-                        network_digest(net),
-                    )
-                }
-            };
+        let random = match set {
+            SetId::None => None,
+            _ => Some(
+                self.random_sets
+                    .get(&(experiment, system, set))
+                    .with_context(|| format!("{spec:?}: no random set"))?,
+            ),
+        };
+        let seeds = match (ais_system(system), set) {
+            (Some(_), SetId::None) => Some(self.seeds(experiment)?),
+            _ => None,
+        };
+        let digest = match (seeds, random) {
+            (Some(s), _) => s.digest(),
+            (None, Some(net)) => network_digest(net),
+            (None, None) => "-".into(),
+        };
+        let mut controller = crate::trace::controller_for(
+            cfg,
+            system,
+            set,
+            seeds.map(|s| &s.file),
+            random,
+            seed,
+        )
+        .with_context(|| format!("{spec:?}"))?;
         let w = self
             .worlds
             .get(world)

@@ -5,6 +5,10 @@
 //!                 [--shard K/N] [--seeds FILE] [--seeds-nine FILE] [--threads N] --out DIR
 //! experiments merge DIR... --out DIR
 //! experiments report DIR
+//! experiments calibrate --seeds FILE [--grid b_k3,k1_k2] [--b ..] [--k3 ..] [--k1 ..] [--k2 ..]
+//!                       [--trials N] [--seed N] [--config FILE] --out DIR
+//! experiments trace --system SIE --world world3 --trial N [--set R1] [--seed N]
+//!                   [--seeds FILE] [--config FILE] --out FILE.csv
 //! ```
 //!
 //! Drives the library directly (no subprocess per trial); trials run in parallel (rayon) and
@@ -48,6 +52,215 @@ enum Cmd {
         /// Output directory of `run` or `merge`.
         dir: PathBuf,
     },
+    /// Map the idiotypic constants (b × k3, k1 × k2) against SIE's difference rate, ˢT, ˢq
+    /// and failures: calibrate.csv and heat maps in --out.
+    Calibrate(CalibrateArgs),
+    /// Write the per-step record of one STL trial of the sweep as CSV.
+    Trace(TraceArgs),
+}
+
+fn parse_list(s: &[f64], name: &str) -> anyhow::Result<()> {
+    if s.iter().any(|v| !v.is_finite()) {
+        anyhow::bail!("--{name}: every value must be a finite number");
+    }
+    Ok(())
+}
+
+#[derive(Parser)]
+struct CalibrateArgs {
+    /// Seeds file (8 antigens) of the SIE trials.
+    #[arg(long)]
+    seeds: PathBuf,
+    /// Grids to run: b_k3, k1_k2 (default both).
+    #[arg(long, value_delimiter = ',')]
+    grid: Vec<String>,
+    /// Values of b (rows of b_k3).
+    #[arg(long, value_delimiter = ',')]
+    b: Vec<f64>,
+    /// Values of k3 (columns of b_k3).
+    #[arg(long, value_delimiter = ',')]
+    k3: Vec<f64>,
+    /// Values of k1 (rows of k1_k2).
+    #[arg(long, value_delimiter = ',')]
+    k1: Vec<f64>,
+    /// Values of k2 (columns of k1_k2).
+    #[arg(long, value_delimiter = ',')]
+    k2: Vec<f64>,
+    /// SIE trials per world and cell (three worlds: world3, world4, pen).
+    #[arg(long, default_value_t = 10)]
+    trials: u32,
+    /// Base seed (the same trial identities as `run --seed`).
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Learning-core configuration (TOML) every cell starts from; default: built-in.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
+    /// Output directory (calibrate.csv, calibrate_*.png).
+    #[arg(long)]
+    out: PathBuf,
+}
+
+#[derive(Parser)]
+struct TraceArgs {
+    /// System: SIE, SRL, UIE, URL, HDC.
+    #[arg(long)]
+    system: String,
+    /// Behaviour set of the unseeded systems: R1 or R2 (default R1 for UIE/URL, - otherwise).
+    #[arg(long)]
+    set: Option<String>,
+    /// Experiment: stl (8 antigens) or nine.
+    #[arg(long, default_value = "stl")]
+    experiment: String,
+    /// World: world3, world4, pen.
+    #[arg(long)]
+    world: String,
+    /// Trial index (0-based, the `trial` column of stl.csv).
+    #[arg(long, default_value_t = 0)]
+    trial: u32,
+    /// Base seed of the sweep (`run --seed`).
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Seeds file for SIE/SRL (the sweep's seeds-stl.json / seeds-nine.json).
+    #[arg(long)]
+    seeds: Option<PathBuf>,
+    /// Learning-core configuration (TOML); default: built-in.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Output CSV.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+fn load_config(p: &Option<PathBuf>) -> anyhow::Result<Config> {
+    Ok(match p {
+        Some(p) => Config::load(p)?,
+        None => Config::default(),
+    })
+}
+
+fn calibrate_cmd(a: CalibrateArgs) -> anyhow::Result<()> {
+    use epuck_tools::calibrate::{self, CalibrateParams, Grid, GridKind};
+    let start = Instant::now();
+    if let Some(n) = a.threads {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()
+            .context("cannot set up the thread pool")?;
+    }
+    for (v, n) in [(&a.b, "b"), (&a.k3, "k3"), (&a.k1, "k1"), (&a.k2, "k2")] {
+        parse_list(v, n)?;
+    }
+    let config = load_config(&a.config)?;
+    let seeds = SeedsFile::load(&a.seeds)?;
+    let kinds: Vec<GridKind> = if a.grid.is_empty() {
+        vec![GridKind::BK3, GridKind::K1K2]
+    } else {
+        a.grid
+            .iter()
+            .map(|g| g.parse().map_err(anyhow::Error::msg))
+            .collect::<anyhow::Result<_>>()?
+    };
+    let defaults = calibrate::default_grids();
+    let pick = |v: &[f64], d: &[f64]| if v.is_empty() { d.to_vec() } else { v.to_vec() };
+    let grids: Vec<Grid> = kinds
+        .iter()
+        .map(|&kind| {
+            let d = defaults.iter().find(|g| g.kind == kind).cloned();
+            let (dr, dc) = d.map_or((vec![], vec![]), |g| (g.rows, g.cols));
+            let (rows, cols) = match kind {
+                GridKind::BK3 => (pick(&a.b, &dr), pick(&a.k3, &dc)),
+                GridKind::K1K2 => (pick(&a.k1, &dr), pick(&a.k2, &dc)),
+            };
+            Grid { kind, rows, cols }
+        })
+        .collect();
+    let p = CalibrateParams {
+        grids,
+        config: config.clone(),
+        seeds,
+        trials_per_world: a.trials,
+        worlds: epuck_tools::plan::STL_WORLDS.to_vec(),
+        base_seed: a.seed,
+        settings: TrialSettings::default(),
+    };
+    std::fs::create_dir_all(&a.out)
+        .with_context(|| format!("cannot create {}", a.out.display()))?;
+    let rows = calibrate::run(&p, !a.quiet)?;
+    calibrate::write_csv(&rows, &a.out)?;
+    let chosen = [
+        (GridKind::BK3, config.ais.b, config.ais.k3),
+        (GridKind::K1K2, config.ais.k1, config.ais.k2),
+    ];
+    let maps = calibrate::write_maps(&rows, &chosen, &a.out)?;
+    let cells = rows.iter().filter(|r| r.world == "all").count();
+    for r in rows.iter().filter(|r| r.world == "all") {
+        println!(
+            "grid={} row={} col={} n={} rate_pooled={:.4} rate_run={:.4} mean_T={:.0} mean_q={:.0} failures={}",
+            r.grid.name(), r.row, r.col, r.n, r.pooled_rate, r.run_rate, r.t_s, r.q, r.failures
+        );
+    }
+    println!("cells={cells}");
+    println!("trials={}", rows.iter().filter(|r| r.world == "all").map(|r| r.n).sum::<usize>());
+    println!("threads={}", rayon::current_num_threads());
+    println!("wall_time_s={:.1}", start.elapsed().as_secs_f64());
+    println!("csv={}", a.out.join(calibrate::CSV).display());
+    println!("maps={}", maps.join(","));
+    Ok(())
+}
+
+fn trace_cmd(a: TraceArgs) -> anyhow::Result<()> {
+    use epuck_tools::plan::{SetId, SystemId};
+    use epuck_tools::trace::{TraceParams, to_csv, trace};
+    let system: SystemId = a.system.parse().map_err(anyhow::Error::msg)?;
+    let set: SetId = match &a.set {
+        Some(s) => s.parse().map_err(anyhow::Error::msg)?,
+        None if system.unseeded() => SetId::R1,
+        None => SetId::None,
+    };
+    let experiment: Experiment = a.experiment.parse().map_err(anyhow::Error::msg)?;
+    let world = epuck_tools::plan::STL_WORLDS
+        .iter()
+        .find(|w| **w == a.world)
+        .copied()
+        .with_context(|| format!("--world {}: expected world3, world4 or pen", a.world))?;
+    let config = load_config(&a.config)?;
+    let seeds = match &a.seeds {
+        Some(p) => Some(SeedsFile::load(p)?),
+        None => None,
+    };
+    let p = TraceParams {
+        experiment,
+        system,
+        set,
+        world,
+        trial: a.trial,
+        base_seed: a.seed,
+    };
+    let (r, points) = trace(&p, &config, seeds.as_ref(), &TrialSettings::default())?;
+    let sets = points.iter().map(|p| p.record.paratope.len()).max().unwrap_or(0);
+    epuckd::atomic::write(&a.out, to_csv(&points, sets).as_bytes())
+        .with_context(|| format!("{}: writing", a.out.display()))?;
+    let diffs = points.iter().filter(|p| p.record.idiotypic_difference).count();
+    let pens = points.iter().filter(|p| p.record.penalised).count();
+    println!(
+        "system={} set={} world={} trial={} end={} t_s={:.1} collisions={} steps={} differences={diffs} penalties={pens} out={}",
+        system.label(),
+        set.label(),
+        world,
+        a.trial,
+        r.end.name(),
+        r.t_s,
+        r.collisions,
+        points.len(),
+        a.out.display()
+    );
+    Ok(())
 }
 
 #[derive(Parser)]
@@ -193,6 +406,8 @@ fn main() -> anyhow::Result<()> {
             println!("report={}", out.join(run::files::REPORT).display());
             Ok(())
         }
+        Cmd::Calibrate(a) => calibrate_cmd(a),
+        Cmd::Trace(a) => trace_cmd(a),
         Cmd::Report { dir } => {
             let ds = run::load_dataset(&dir)?;
             run::write_report(&ds, &dir)?;

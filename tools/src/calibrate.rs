@@ -1,0 +1,562 @@
+//! `experiments calibrate`: the map of the idiotypic constants the paper tuned but never
+//! published (§6.4: b, k3, k1 and k2 "chosen in order to yield a mean idiotypic difference
+//! rate of approximately 20 %").
+//!
+//! Two grids, each cell a batch of seeded-idiotypic (SIE) trials with every other knob as in
+//! the given configuration:
+//!
+//! * `b × k3` — the clone dynamics of eq 7, `N ← b S₂ + N (1 − k3)`;
+//! * `k1 × k2` — stimulation (eq 9) and suppression (eq 10), at the configuration's b, k3.
+//!
+//! Every cell meets the same trials (the reproduction's SIE trial identities, so the same
+//! layouts and controller seeds: common random numbers across cells). Per cell and world:
+//! the difference rate pooled over steps (Σ differences / Σ steps) and as the mean of the
+//! per-run rates, mean ˢT, ˢC, ˢq (capped as Table 8) and failures. Output: `calibrate.csv`,
+//! heat maps `calibrate_<grid>_<metric>.png`; the report renders a section from the CSV.
+
+use std::fmt::Write as _;
+use std::path::Path;
+use std::str::FromStr;
+
+use anyhow::{Context, bail};
+use epuck_sim::{Sim, World};
+use epuckd::ais::System;
+use epuckd::config::Config;
+use epuckd::controller::AisController;
+use epuckd::seeds::SeedsFile;
+use epuckd::trial::{TrialSettings, run_stl_trial};
+use rayon::prelude::*;
+
+use crate::heatmap::HeatMap;
+use crate::plan::{Experiment, STL_WORLDS, SetId, SystemId, TrialSpec};
+use crate::record::{Caps, TrialEnd, write_atomic};
+
+/// The CSV file name.
+pub const CSV: &str = "calibrate.csv";
+
+/// The two grids.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum GridKind {
+    /// Rows b, columns k3 (eq 7).
+    BK3,
+    /// Rows k1, columns k2 (eqs 9, 10).
+    K1K2,
+}
+
+impl GridKind {
+    /// Name in the CSV and file names (`b_k3`, `k1_k2`).
+    pub const fn name(self) -> &'static str {
+        match self {
+            GridKind::BK3 => "b_k3",
+            GridKind::K1K2 => "k1_k2",
+        }
+    }
+
+    /// Row and column variable names.
+    pub const fn axes(self) -> (&'static str, &'static str) {
+        match self {
+            GridKind::BK3 => ("b", "k3"),
+            GridKind::K1K2 => ("k1", "k2"),
+        }
+    }
+
+    /// `cfg` with this grid's two constants set.
+    pub fn apply(self, cfg: &Config, row: f64, col: f64) -> Config {
+        let mut c = cfg.clone();
+        match self {
+            GridKind::BK3 => {
+                c.ais.b = row;
+                c.ais.k3 = col;
+            }
+            GridKind::K1K2 => {
+                c.ais.k1 = row;
+                c.ais.k2 = col;
+            }
+        }
+        c
+    }
+}
+
+impl FromStr for GridKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "b_k3" | "b-k3" | "bk3" => Ok(GridKind::BK3),
+            "k1_k2" | "k1-k2" | "k1k2" => Ok(GridKind::K1K2),
+            _ => Err(format!("unknown grid {s:?}: expected b_k3 or k1_k2")),
+        }
+    }
+}
+
+/// One grid to run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Grid {
+    /// Which constants.
+    pub kind: GridKind,
+    /// Row values (b or k1).
+    pub rows: Vec<f64>,
+    /// Column values (k3 or k2).
+    pub cols: Vec<f64>,
+}
+
+/// What `experiments calibrate` runs.
+#[derive(Debug, Clone)]
+pub struct CalibrateParams {
+    /// The grids.
+    pub grids: Vec<Grid>,
+    /// The configuration every cell starts from.
+    pub config: Config,
+    /// Seeds file of the SIE trials.
+    pub seeds: SeedsFile,
+    /// Trials per world and cell.
+    pub trials_per_world: u32,
+    /// Worlds.
+    pub worlds: Vec<&'static str>,
+    /// Base seed (the reproduction's: the same trial identities as its SIE rows).
+    pub base_seed: u64,
+    /// Trial caps.
+    pub settings: TrialSettings,
+}
+
+/// One cell and world of a grid.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CellRow {
+    /// Grid.
+    pub grid: GridKind,
+    /// Row value.
+    pub row: f64,
+    /// Column value.
+    pub col: f64,
+    /// World, or `all`.
+    pub world: String,
+    /// Trials.
+    pub n: usize,
+    /// Σ differences / Σ steps.
+    pub pooled_rate: f64,
+    /// Mean of the per-run rates.
+    pub run_rate: f64,
+    /// Mean ˢT (capped).
+    pub t_s: f64,
+    /// Mean ˢC (capped).
+    pub collisions: f64,
+    /// Mean ˢq (eq 14, capped).
+    pub q: f64,
+    /// Failures (either cap).
+    pub failures: usize,
+}
+
+/// The CSV header.
+pub const HEADER: &str =
+    "grid,row,col,world,n,pooled_rate,run_rate,mean_T,mean_C,mean_q,failures";
+
+impl CellRow {
+    fn to_csv(&self) -> String {
+        format!(
+            "{},{},{},{},{},{},{},{},{},{},{}",
+            self.grid.name(),
+            self.row,
+            self.col,
+            self.world,
+            self.n,
+            self.pooled_rate,
+            self.run_rate,
+            self.t_s,
+            self.collisions,
+            self.q,
+            self.failures
+        )
+    }
+
+    fn from_csv(line: &str) -> Result<CellRow, String> {
+        let f: Vec<&str> = line.split(',').collect();
+        if f.len() != 11 {
+            return Err(format!("{} fields, expected 11", f.len()));
+        }
+        let num = |i: usize| -> Result<f64, String> {
+            f[i].parse::<f64>()
+                .map_err(|_| format!("field {}: cannot parse {:?}", i + 1, f[i]))
+        };
+        let int = |i: usize| -> Result<usize, String> {
+            f[i].parse::<usize>()
+                .map_err(|_| format!("field {}: cannot parse {:?}", i + 1, f[i]))
+        };
+        Ok(CellRow {
+            grid: f[0].parse()?,
+            row: num(1)?,
+            col: num(2)?,
+            world: f[3].to_string(),
+            n: int(4)?,
+            pooled_rate: num(5)?,
+            run_rate: num(6)?,
+            t_s: num(7)?,
+            collisions: num(8)?,
+            q: num(9)?,
+            failures: int(10)?,
+        })
+    }
+}
+
+/// Read `calibrate.csv` (missing: `None`); errors name the file and line.
+pub fn read(dir: &Path) -> anyhow::Result<Option<Vec<CellRow>>> {
+    let path = dir.join(CSV);
+    if !path.exists() {
+        return Ok(None);
+    }
+    let text = std::fs::read_to_string(&path)
+        .with_context(|| format!("cannot read {}", path.display()))?;
+    let mut lines = text.lines();
+    if lines.next() != Some(HEADER) {
+        bail!("{}:1: unexpected header; expected {HEADER:?}", path.display());
+    }
+    let mut out = Vec::new();
+    for (i, l) in lines.enumerate() {
+        if l.is_empty() {
+            continue;
+        }
+        out.push(
+            CellRow::from_csv(l).map_err(|e| anyhow::anyhow!("{}:{}: {e}", path.display(), i + 2))?,
+        );
+    }
+    Ok(Some(out))
+}
+
+/// One SIE trial's result, as the calibration needs it.
+#[derive(Debug, Clone, Copy)]
+struct Run {
+    world: usize,
+    cycles: u64,
+    differences: f64,
+    rate: f64,
+    t_s: f64,
+    collisions: u32,
+    end: TrialEnd,
+}
+
+fn summarise(
+    grid: GridKind,
+    row: f64,
+    col: f64,
+    world: &str,
+    runs: &[&Run],
+    caps: &Caps,
+) -> CellRow {
+    let n = runs.len();
+    let nf = n.max(1) as f64;
+    let steps: u64 = runs.iter().map(|r| r.cycles).sum();
+    let diffs: f64 = runs.iter().map(|r| r.differences).sum();
+    let t = |r: &Run| r.t_s.min(caps.max_time_s);
+    let c = |r: &Run| r.collisions.min(caps.max_collisions);
+    CellRow {
+        grid,
+        row,
+        col,
+        world: world.to_string(),
+        n,
+        pooled_rate: if steps > 0 { diffs / steps as f64 } else { 0.0 },
+        run_rate: runs.iter().map(|r| r.rate).sum::<f64>() / nf,
+        t_s: runs.iter().map(|r| t(r)).sum::<f64>() / nf,
+        collisions: runs.iter().map(|r| f64::from(c(r))).sum::<f64>() / nf,
+        q: runs
+            .iter()
+            .map(|r| (t(r) + caps.rho * f64::from(c(r))) / 2.0)
+            .sum::<f64>()
+            / nf,
+        failures: runs
+            .iter()
+            .filter(|r| {
+                r.end != TrialEnd::Found
+                    || r.t_s >= caps.max_time_s
+                    || r.collisions >= caps.max_collisions
+            })
+            .count(),
+    }
+}
+
+/// Run every grid; returns the rows (per cell: one per world and `all`), in grid, row, column
+/// order. Trials run in parallel; the result does not depend on the thread count.
+pub fn run(p: &CalibrateParams, progress: bool) -> anyhow::Result<Vec<CellRow>> {
+    let worlds: Vec<World> = p
+        .worlds
+        .iter()
+        .map(|w| World::builtin(w).with_context(|| format!("world {w}")))
+        .collect::<anyhow::Result<_>>()?;
+    let mut jobs = Vec::new();
+    for (g, grid) in p.grids.iter().enumerate() {
+        for (r, &rv) in grid.rows.iter().enumerate() {
+            for (c, &cv) in grid.cols.iter().enumerate() {
+                let cfg = grid.kind.apply(&p.config, rv, cv);
+                cfg.ais
+                    .validate()
+                    .map_err(|e| anyhow::anyhow!("grid {}: {e}", grid.kind.name()))?;
+                for w in 0..worlds.len() {
+                    for t in 0..p.trials_per_world {
+                        jobs.push((g, r, c, w, t));
+                    }
+                }
+            }
+        }
+    }
+    let pb = if progress {
+        indicatif::ProgressBar::new(jobs.len() as u64)
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    let results: Vec<anyhow::Result<Run>> = jobs
+        .par_iter()
+        .map(|&(g, r, c, w, t)| {
+            let grid = &p.grids[g];
+            let cfg = grid.kind.apply(&p.config, grid.rows[r], grid.cols[c]);
+            let spec = TrialSpec::Stl {
+                experiment: Experiment::Stl,
+                system: SystemId::Sie,
+                set: SetId::None,
+                world: p.worlds[w],
+                trial: t,
+            };
+            let mut ctl =
+                AisController::for_system(&cfg, System::Sie, Some(&p.seeds), spec.seed(p.base_seed))
+                    .map_err(|e| anyhow::anyhow!("{e}"))?;
+            let mut sim = Sim::new(&worlds[w], spec.layout_seed(p.base_seed));
+            let res = run_stl_trial(&mut ctl, &mut sim, &p.settings);
+            pb.inc(1);
+            let d = ctl.run_difference_rate();
+            Ok(Run {
+                world: w,
+                cycles: d.steps,
+                differences: d.differences as f64,
+                rate: d.rate().unwrap_or(0.0),
+                t_s: res.t_s,
+                collisions: res.collisions,
+                end: res.end,
+            })
+        })
+        .collect();
+    pb.finish_and_clear();
+    let results: Vec<Run> = results.into_iter().collect::<anyhow::Result<_>>()?;
+    let caps = Caps::default();
+    let mut rows = Vec::new();
+    let mut k = 0;
+    for grid in &p.grids {
+        for &rv in &grid.rows {
+            for &cv in &grid.cols {
+                let n = worlds.len() * p.trials_per_world as usize;
+                let cell = &results[k..k + n];
+                k += n;
+                for (w, name) in p.worlds.iter().enumerate() {
+                    let runs: Vec<&Run> = cell.iter().filter(|r| r.world == w).collect();
+                    rows.push(summarise(grid.kind, rv, cv, name, &runs, &caps));
+                }
+                let all: Vec<&Run> = cell.iter().collect();
+                rows.push(summarise(grid.kind, rv, cv, "all", &all, &caps));
+            }
+        }
+    }
+    Ok(rows)
+}
+
+/// The default grids: b × k3 around the paper's (b = 100, k3 = 0) and k1 × k2 around
+/// (0.85, 1.10), six values each.
+pub fn default_grids() -> Vec<Grid> {
+    vec![
+        Grid {
+            kind: GridKind::BK3,
+            rows: vec![10.0, 25.0, 50.0, 100.0, 200.0, 400.0],
+            cols: vec![0.0, 0.003, 0.01, 0.03, 0.1, 0.3],
+        },
+        Grid {
+            kind: GridKind::K1K2,
+            rows: vec![0.45, 0.65, 0.85, 1.05, 1.25, 1.45],
+            cols: vec![0.7, 0.9, 1.1, 1.3, 1.5, 1.7],
+        },
+    ]
+}
+
+/// Write `calibrate.csv` into `out`.
+pub fn write_csv(rows: &[CellRow], out: &Path) -> anyhow::Result<()> {
+    let mut s = String::from(HEADER);
+    s.push('\n');
+    for r in rows {
+        s.push_str(&r.to_csv());
+        s.push('\n');
+    }
+    write_atomic(&out.join(CSV), s.as_bytes())
+}
+
+/// Values of one grid's cells for world `world` (`all` = pooled), as a map for the heat map:
+/// rows and columns in increasing order.
+fn matrix(
+    rows: &[CellRow],
+    kind: GridKind,
+    world: &str,
+    f: impl Fn(&CellRow) -> f64,
+) -> (Vec<f64>, Vec<f64>, Vec<Vec<Option<f64>>>) {
+    let sel: Vec<&CellRow> = rows
+        .iter()
+        .filter(|r| r.grid == kind && r.world == world)
+        .collect();
+    let mut rv: Vec<f64> = sel.iter().map(|r| r.row).collect();
+    let mut cv: Vec<f64> = sel.iter().map(|r| r.col).collect();
+    for v in [&mut rv, &mut cv] {
+        v.sort_by(f64::total_cmp);
+        v.dedup();
+    }
+    let m = rv
+        .iter()
+        .map(|&r| {
+            cv.iter()
+                .map(|&c| sel.iter().find(|x| x.row == r && x.col == c).map(|x| f(x)))
+                .collect()
+        })
+        .collect();
+    (rv, cv, m)
+}
+
+/// File name of a heat map.
+pub fn png_name(kind: GridKind, metric: &str) -> String {
+    format!("calibrate_{}_{metric}.png", kind.name())
+}
+
+fn pct(v: f64) -> String {
+    format!("{:.1} %", 100.0 * v)
+}
+
+fn secs(v: f64) -> String {
+    format!("{v:.0} s")
+}
+
+fn tick(v: f64) -> String {
+    format!("{v}")
+}
+
+/// The heat maps of every grid in `rows`: mean per-run difference rate (band 15–25 % framed)
+/// and mean ˢT, over all worlds; `chosen` (b, k3) / (k1, k2) gets a thick frame.
+pub fn write_maps(
+    rows: &[CellRow],
+    chosen: &[(GridKind, f64, f64)],
+    out: &Path,
+) -> anyhow::Result<Vec<String>> {
+    let mut written = Vec::new();
+    let mut kinds: Vec<GridKind> = rows.iter().map(|r| r.grid).collect();
+    kinds.sort();
+    kinds.dedup();
+    for kind in kinds {
+        let (ry, cx) = kind.axes();
+        let mark_of = |rv: &[f64], cv: &[f64]| {
+            chosen
+                .iter()
+                .find(|(k, _, _)| *k == kind)
+                .and_then(|&(_, r, c)| {
+                    Some((rv.iter().position(|&x| x == r)?, cv.iter().position(|&x| x == c)?))
+                })
+        };
+        let (rv, cv, m) = matrix(rows, kind, "all", |r| r.run_rate);
+        let title = format!("SIE idiotypic difference rate (mean of runs), {ry} x {cx}");
+        let map = HeatMap {
+            title: &title,
+            x_label: cx,
+            x_ticks: cv.iter().map(|&v| tick(v)).collect(),
+            y_label: ry,
+            y_ticks: rv.iter().map(|&v| tick(v)).collect(),
+            values: m,
+            range: (0.0, 0.4),
+            band: Some((0.15, 0.25)),
+            mark: mark_of(&rv, &cv),
+            format: pct,
+        };
+        let name = png_name(kind, "rate");
+        map.save(&out.join(&name))?;
+        written.push(name);
+        let (rv, cv, m) = matrix(rows, kind, "all", |r| r.t_s);
+        let title = format!("SIE mean task time T (s), {ry} x {cx}");
+        let map = HeatMap {
+            title: &title,
+            values: m,
+            range: (0.0, 2000.0),
+            band: None,
+            mark: mark_of(&rv, &cv),
+            format: secs,
+            x_label: cx,
+            x_ticks: cv.iter().map(|&v| tick(v)).collect(),
+            y_label: ry,
+            y_ticks: rv.iter().map(|&v| tick(v)).collect(),
+        };
+        let name = png_name(kind, "T");
+        map.save(&out.join(&name))?;
+        written.push(name);
+    }
+    Ok(written)
+}
+
+/// Markdown tables of the grids (for the report): per cell, the pooled and per-run rates,
+/// ˢT, ˢq and failures over all worlds, and the per-world per-run rates.
+pub fn markdown(rows: &[CellRow]) -> String {
+    let mut s = String::new();
+    let mut kinds: Vec<GridKind> = rows.iter().map(|r| r.grid).collect();
+    kinds.sort();
+    kinds.dedup();
+    for kind in kinds {
+        let (ry, cx) = kind.axes();
+        let _ = writeln!(
+            s,
+            "\n| {ry} | {cx} | n | rate pooled | rate per run | world3 | world4 | pen | ˢT (s) | ˢq | fail |\n|---|---|---|---|---|---|---|---|---|---|---|"
+        );
+        for r in rows.iter().filter(|r| r.grid == kind && r.world == "all") {
+            let w = |name: &str| {
+                rows.iter()
+                    .find(|x| x.grid == kind && x.row == r.row && x.col == r.col && x.world == name)
+                    .map_or_else(|| "–".to_string(), |x| pct(x.run_rate))
+            };
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {:.0} | {:.0} | {} |",
+                r.row,
+                r.col,
+                r.n,
+                pct(r.pooled_rate),
+                pct(r.run_rate),
+                w(STL_WORLDS[0]),
+                w(STL_WORLDS[1]),
+                w(STL_WORLDS[2]),
+                r.t_s,
+                r.q,
+                r.failures
+            );
+        }
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn csv_round_trip_and_errors() {
+        let r = CellRow {
+            grid: GridKind::BK3,
+            row: 100.0,
+            col: 0.03,
+            world: "world3".into(),
+            n: 10,
+            pooled_rate: 0.2,
+            run_rate: 0.19,
+            t_s: 512.5,
+            collisions: 0.5,
+            q: 258.25,
+            failures: 0,
+        };
+        assert_eq!(CellRow::from_csv(&r.to_csv()).unwrap(), r);
+        assert!(CellRow::from_csv("b_k3,1,2").is_err());
+        let e = CellRow::from_csv("b_k3,x,0,all,1,0,0,0,0,0,0").unwrap_err();
+        assert!(e.contains("field 2"), "{e}");
+    }
+
+    #[test]
+    fn grid_applies_its_constants() {
+        let c = Config::default();
+        let b = GridKind::BK3.apply(&c, 50.0, 0.1);
+        assert_eq!((b.ais.b, b.ais.k3), (50.0, 0.1));
+        let k = GridKind::K1K2.apply(&c, 0.5, 1.5);
+        assert_eq!((k.ais.k1, k.ais.k2, k.ais.b), (0.5, 1.5, c.ais.b));
+    }
+}

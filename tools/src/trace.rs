@@ -1,0 +1,210 @@
+//! `experiments trace`: the per-step record of one STL trial of the reproduction, as CSV, so a
+//! slow trial can be explained without writing code.
+//!
+//! A trial is named as in `stl.csv` (experiment, system, set, world, trial index, base seed)
+//! and rebuilt exactly as the sweep builds it ([`controller_for`]: the same controller seed,
+//! layout seed, random set R1/R2 and seeds file), then run through
+//! [`epuckd::trial::trace_stl_trial`] — the loop the results come from.
+//!
+//! Columns: `t_s, x, y, heading` (pose at the reading), `antigen, alpha, beta, difference,
+//! scored_set, scored_antigen, score, penalised, replaced, vmax, blue_px, found`, then
+//! `P0..P{v-1}` and `C0..C{v-1}` of the antigen's column after the step.
+
+use std::fmt::Write as _;
+
+use anyhow::Context;
+use epuck_sim::{Sim, World};
+use epuckd::ais::{IdiotypicNetwork, System};
+use epuckd::config::Config;
+use epuckd::controller::{AisController, Controller, HandDesignedController};
+use epuckd::seeds::SeedsFile;
+use epuckd::trial::{TracePoint, TrialResult, TrialSettings, trace_stl_trial};
+
+use crate::plan::{Experiment, SetId, SystemId, TrialSpec};
+
+/// The AIS system of a (non-HDC) system id.
+pub fn ais_system(s: SystemId) -> Option<System> {
+    match s {
+        SystemId::Sie => Some(System::Sie),
+        SystemId::Srl => Some(System::Srl),
+        SystemId::Uie => Some(System::Uie),
+        SystemId::Url => Some(System::Url),
+        SystemId::Hdc => None,
+    }
+}
+
+/// The controller of one STL trial, as the sweep builds it: the HDC, a seeded network from
+/// `seeds`, or the random set `random` (R1/R2) — each with the trial's controller `seed`.
+pub fn controller_for(
+    cfg: &Config,
+    system: SystemId,
+    set: SetId,
+    seeds: Option<&SeedsFile>,
+    random: Option<&IdiotypicNetwork>,
+    seed: u64,
+) -> anyhow::Result<Box<dyn Controller + Send>> {
+    Ok(match (ais_system(system), set) {
+        (None, _) => Box::new(HandDesignedController::new(cfg, seed)),
+        (Some(sys), SetId::None) => {
+            let seeds = seeds.with_context(|| format!("{} needs a seeds file", system.label()))?;
+            Box::new(
+                AisController::for_system(cfg, sys, Some(seeds), seed)
+                    .map_err(|e| anyhow::anyhow!("{}: cannot build the network: {e}", system.label()))?,
+            )
+        }
+        (Some(_), _) => {
+            let net = random.with_context(|| format!("{} {}: no random set", system.label(), set.label()))?;
+            Box::new(AisController::new(cfg, net.clone(), seed))
+        }
+    })
+}
+
+/// Which trial to trace.
+#[derive(Debug, Clone)]
+pub struct TraceParams {
+    /// `stl` or `nine`.
+    pub experiment: Experiment,
+    /// System.
+    pub system: SystemId,
+    /// Set (`-`, R1, R2).
+    pub set: SetId,
+    /// World.
+    pub world: &'static str,
+    /// Trial index (0-based, as in `stl.csv`).
+    pub trial: u32,
+    /// Base seed of the sweep.
+    pub base_seed: u64,
+}
+
+/// Rebuild and run one trial; returns its result and every step.
+pub fn trace(
+    p: &TraceParams,
+    config: &Config,
+    seeds: Option<&SeedsFile>,
+    settings: &TrialSettings,
+) -> anyhow::Result<(TrialResult, Vec<TracePoint>)> {
+    let spec = TrialSpec::Stl {
+        experiment: p.experiment,
+        system: p.system,
+        set: p.set,
+        world: p.world,
+        trial: p.trial,
+    };
+    let mut cfg = config.clone();
+    if p.experiment == Experiment::Nine {
+        cfg.perception.antigens = epuckd::antigen::AntigenScheme::Nine;
+    }
+    let random = match (ais_system(p.system), p.set) {
+        (Some(sys), SetId::R1 | SetId::R2) => Some(crate::run::random_set(
+            &cfg,
+            p.base_seed,
+            p.experiment,
+            sys,
+            p.set,
+        )?),
+        _ => None,
+    };
+    let mut ctl = controller_for(
+        &cfg,
+        p.system,
+        p.set,
+        seeds,
+        random.as_ref(),
+        spec.seed(p.base_seed),
+    )?;
+    let world = World::builtin(p.world).with_context(|| format!("world {}", p.world))?;
+    let mut sim = Sim::new(&world, spec.layout_seed(p.base_seed));
+    Ok(trace_stl_trial(&mut ctl, &mut sim, settings))
+}
+
+fn opt<T: std::fmt::Display>(v: Option<T>) -> String {
+    v.map_or_else(String::new, |x| x.to_string())
+}
+
+/// The trace as CSV text (`sets` = number of P and C columns).
+pub fn to_csv(points: &[TracePoint], sets: usize) -> String {
+    let mut s = String::from(
+        "t_s,x,y,heading,antigen,alpha,beta,difference,scored_set,scored_antigen,score,penalised,replaced,vmax,blue_px,found",
+    );
+    for i in 0..sets {
+        let _ = write!(s, ",P{i}");
+    }
+    for i in 0..sets {
+        let _ = write!(s, ",C{i}");
+    }
+    s.push('\n');
+    for p in points {
+        let r = &p.record;
+        let _ = write!(
+            s,
+            "{:.3},{:.4},{:.4},{:.4},{},{},{},{},{},{},{},{},{},{},{},{}",
+            p.t_s,
+            p.pose.x,
+            p.pose.y,
+            p.pose.heading,
+            r.antigen,
+            opt(r.alpha),
+            opt(r.beta),
+            u8::from(r.idiotypic_difference),
+            opt(r.scored.map(|a| a.set)),
+            opt(r.scored.map(|a| a.antigen)),
+            opt(r.score.map(|x| format!("{x:.4}"))),
+            u8::from(r.penalised),
+            r.replaced,
+            r.vmax,
+            opt(r.blue_px),
+            u8::from(r.target_found),
+        );
+        for i in 0..sets {
+            let _ = write!(s, ",{}", opt(r.paratope.get(i).map(|x| format!("{x:.4}"))));
+        }
+        for i in 0..sets {
+            let _ = write!(s, ",{}", opt(r.concentrations.get(i).map(|x| format!("{x:.4}"))));
+        }
+        s.push('\n');
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::time::Duration;
+
+    #[test]
+    fn trace_of_an_hdc_trial_matches_its_result() {
+        let p = TraceParams {
+            experiment: Experiment::Stl,
+            system: SystemId::Hdc,
+            set: SetId::None,
+            world: "pen",
+            trial: 0,
+            base_seed: 1,
+        };
+        let mut settings = TrialSettings::default();
+        settings.limits.max_time = Duration::from_secs(60);
+        let (r, pts) = trace(&p, &Config::default(), None, &settings).unwrap();
+        assert_eq!(pts.len() as u64, r.cycles);
+        assert!(pts.windows(2).all(|w| w[1].t_s > w[0].t_s));
+        let csv = to_csv(&pts, 5);
+        assert_eq!(csv.lines().count(), pts.len() + 1);
+        assert!(csv.starts_with("t_s,x,y,heading,antigen,alpha,beta"));
+        assert!(csv.lines().next().unwrap().ends_with(",C4"));
+    }
+
+    #[test]
+    fn seeded_systems_need_seeds() {
+        let p = TraceParams {
+            experiment: Experiment::Stl,
+            system: SystemId::Sie,
+            set: SetId::None,
+            world: "pen",
+            trial: 0,
+            base_seed: 1,
+        };
+        let e = trace(&p, &Config::default(), None, &TrialSettings::default())
+            .err()
+            .unwrap();
+        assert!(e.to_string().contains("seeds"), "{e}");
+    }
+}
