@@ -555,3 +555,194 @@ mod tests {
         assert!(e.contains("twice"), "{e}");
     }
 }
+
+/// What one STL trial's controller did (`stl_acting.csv`): the per-run tallies of
+/// [`epuckd::trial::ActingTally`] for the report's "what the controllers did" tables.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ActingRow {
+    /// `stl` or `nine`.
+    pub experiment: Experiment,
+    /// Controller.
+    pub system: SystemId,
+    /// Starting behaviour set.
+    pub set: SetId,
+    /// World.
+    pub world: &'static str,
+    /// Trial index.
+    pub trial: u32,
+    /// Steps.
+    pub steps: u64,
+    /// Steps with α ≠ β.
+    pub differences: u64,
+    /// §5.3 penalties.
+    pub penalties: u64,
+    /// Acting set the first time each antigen was presented (`None`: never presented or HDC).
+    pub first: Vec<Option<usize>>,
+    /// `acted[antigen][set]` step counts.
+    pub acted: Vec<Vec<u64>>,
+}
+
+impl ActingRow {
+    /// A row from a trial's tally (`antigens` × `sets` counts, padded with zeros).
+    pub fn from_tally(
+        spec: &TrialSpec,
+        tally: &epuckd::trial::ActingTally,
+        antigens: usize,
+        sets: usize,
+    ) -> Option<ActingRow> {
+        let TrialSpec::Stl {
+            experiment,
+            system,
+            set,
+            world,
+            trial,
+        } = *spec
+        else {
+            return None;
+        };
+        let acted = (0..antigens)
+            .map(|a| {
+                (0..sets)
+                    .map(|s| {
+                        tally
+                            .acted
+                            .get(a)
+                            .and_then(|r| r.get(s))
+                            .copied()
+                            .unwrap_or(0)
+                    })
+                    .collect()
+            })
+            .collect();
+        let first = (0..antigens)
+            .map(|a| tally.first.get(a).copied().flatten())
+            .collect();
+        Some(ActingRow {
+            experiment,
+            system,
+            set,
+            world,
+            trial,
+            steps: tally.steps,
+            differences: tally.differences,
+            penalties: tally.penalties,
+            first,
+            acted,
+        })
+    }
+}
+
+impl CsvRow for ActingRow {
+    const HEADER: &'static [&'static str] = &[
+        "experiment",
+        "system",
+        "set",
+        "world",
+        "trial",
+        "steps",
+        "differences",
+        "penalties",
+        "first_set_per_antigen",
+        "acted_per_antigen_and_set",
+    ];
+
+    fn to_fields(&self) -> Vec<String> {
+        let first: Vec<String> = self
+            .first
+            .iter()
+            .map(|f| f.map_or_else(|| "-".to_string(), |s| s.to_string()))
+            .collect();
+        let acted: Vec<String> = self
+            .acted
+            .iter()
+            .map(|r| {
+                r.iter()
+                    .map(|n| n.to_string())
+                    .collect::<Vec<_>>()
+                    .join(" ")
+            })
+            .collect();
+        vec![
+            self.experiment.name().into(),
+            self.system.label().into(),
+            self.set.label().into(),
+            self.world.into(),
+            self.trial.to_string(),
+            self.steps.to_string(),
+            self.differences.to_string(),
+            self.penalties.to_string(),
+            first.join(" "),
+            acted.join(" | "),
+        ]
+    }
+
+    fn from_fields(f: &[&str]) -> Result<Self, String> {
+        let h = Self::HEADER;
+        let first = f[8]
+            .split(' ')
+            .filter(|s| !s.is_empty())
+            .map(|s| match s {
+                "-" => Ok(None),
+                v => parse::<usize>(h[8], v).map(Some),
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let acted = f[9]
+            .split('|')
+            .map(|r| {
+                r.split(' ')
+                    .filter(|s| !s.is_empty())
+                    .map(|v| parse::<u64>(h[9], v))
+                    .collect::<Result<Vec<_>, _>>()
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(ActingRow {
+            experiment: parse(h[0], f[0])?,
+            system: parse(h[1], f[1])?,
+            set: parse(h[2], f[2])?,
+            world: static_world(h[3], f[3])?,
+            trial: parse(h[4], f[4])?,
+            steps: parse(h[5], f[5])?,
+            differences: parse(h[6], f[6])?,
+            penalties: parse(h[7], f[7])?,
+            first,
+            acted,
+        })
+    }
+
+    fn key(&self) -> TrialSpec {
+        TrialSpec::Stl {
+            experiment: self.experiment,
+            system: self.system,
+            set: self.set,
+            world: self.world,
+            trial: self.trial,
+        }
+    }
+}
+
+#[cfg(test)]
+mod acting_tests {
+    use super::*;
+
+    #[test]
+    fn acting_row_round_trips() {
+        let r = ActingRow {
+            experiment: Experiment::Stl,
+            system: SystemId::Sie,
+            set: SetId::None,
+            world: "world3",
+            trial: 4,
+            steps: 100,
+            differences: 20,
+            penalties: 1,
+            first: vec![Some(4), None, Some(0)],
+            acted: vec![vec![1, 2, 3], vec![0, 0, 0], vec![5, 0, 9]],
+        };
+        let text = to_csv(std::slice::from_ref(&r));
+        let back: Vec<ActingRow> = from_csv(&text, "t").unwrap();
+        assert_eq!(back, vec![r]);
+        let bad = text.replace("| 0 0 0 |", "| 0 x 0 |");
+        let e = from_csv::<ActingRow>(&bad, "t").unwrap_err().to_string();
+        assert!(e.contains("acted_per_antigen_and_set"), "{e}");
+    }
+}

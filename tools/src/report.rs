@@ -64,6 +64,10 @@ pub struct Dataset {
     pub meta: Meta,
     /// STL trials (eight and nine antigens), canonical order.
     pub stl: Vec<StlRow>,
+    /// What each STL trial's controller did (may be empty for older data sets).
+    pub acting: Vec<crate::record::ActingRow>,
+    /// The `experiments calibrate` grids found in the directory (`calibrate.csv`), if any.
+    pub calibration: Vec<crate::calibrate::CellRow>,
     /// LTL GA runs, canonical order.
     pub ltl: Vec<LtlRow>,
     /// GA generations, canonical order.
@@ -428,7 +432,9 @@ pub fn render(ds: &Dataset) -> String {
     }
     if ds.stl.iter().any(|r| r.experiment == Experiment::Stl) {
         stl_section(&mut out, ds, Experiment::Stl);
+        acting_section(&mut out, ds, Experiment::Stl);
     }
+    calibration_section(&mut out, ds);
     if ds.stl.iter().any(|r| r.experiment == Experiment::Nine) {
         stl_section(&mut out, ds, Experiment::Nine);
         nine_vs_eight(&mut out, ds);
@@ -1504,6 +1510,8 @@ mod tests {
                 options: vec![],
             },
             stl,
+            acting: vec![],
+            calibration: vec![],
             ltl: vec![],
             history: vec![],
             seeds_files: BTreeMap::new(),
@@ -1586,5 +1594,210 @@ mod tests {
             .collect();
         assert_eq!(p, paper);
         assert_eq!(table9_pairs(Experiment::Nine).len(), 6);
+    }
+}
+
+/// "What the controllers did" (issue: report honestly): per system, set and world the
+/// idiotypic difference rate both ways (pooled over steps and the mean of per-run rates), the
+/// §5.3 penalties per 1000 s, and the share of steps that were antigen 0 and 1; then, for
+/// every AIS system, how often each set acted per antigen (pooled over worlds) and the set
+/// that answered each antigen the first time it was presented (with its antibody, for the
+/// seeded systems).
+pub fn acting_section(out: &mut String, ds: &Dataset, e: Experiment) {
+    let acting: Vec<&crate::record::ActingRow> =
+        ds.acting.iter().filter(|r| r.experiment == e).collect();
+    if acting.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        out,
+        "### What the controllers did ({})\n\nDifference rate = share of steps with α ≠ β: \
+         *pooled* = Σ differences / Σ steps over the world's runs, *per run* = the mean of the \
+         runs' rates (Table 8's column). Penalties = the §5.3 adjustments (more than 250 \
+         consecutive antigen-0 readings or more than 15 consecutive obstacle readings) per \
+         1000 s of run time.\n",
+        e.name()
+    );
+    let _ = writeln!(
+        out,
+        "| System | Set | World | rate pooled | rate per run | penalties / 1000 s | antigen 0 steps | antigen 1 steps |\n|---|---|---|---|---|---|---|---|"
+    );
+    for &(sys, set) in &stl_rows(e) {
+        for w in STL_WORLDS {
+            let rs: Vec<&&crate::record::ActingRow> = acting
+                .iter()
+                .filter(|r| r.system == sys && r.set == set && r.world == w)
+                .collect();
+            if rs.is_empty() {
+                continue;
+            }
+            let steps: u64 = rs.iter().map(|r| r.steps).sum();
+            let diffs: u64 = rs.iter().map(|r| r.differences).sum();
+            let pens: u64 = rs.iter().map(|r| r.penalties).sum();
+            let per_run: Vec<f64> = rs
+                .iter()
+                .map(|r| r.differences as f64 / r.steps.max(1) as f64)
+                .collect();
+            let time: f64 = ds
+                .stl
+                .iter()
+                .filter(|r| r.experiment == e && r.system == sys && r.set == set && r.world == w)
+                .map(|r| r.t_s)
+                .sum();
+            let by = |a: usize| -> f64 {
+                rs.iter()
+                    .map(|r| r.acted.get(a).map_or(0, |x| x.iter().sum::<u64>()))
+                    .sum::<u64>() as f64
+            };
+            let share = |a: usize| {
+                if sys == SystemId::Hdc {
+                    "–".to_string()
+                } else {
+                    format!("{:.0} %", 100.0 * by(a) / steps.max(1) as f64)
+                }
+            };
+            let _ = writeln!(
+                out,
+                "| {} | {} | {w} | {:.1} % | {:.1} % | {:.2} | {} | {} |",
+                sys.label(),
+                set.label(),
+                100.0 * diffs as f64 / steps.max(1) as f64,
+                100.0 * mean(&per_run),
+                if time > 0.0 { 1000.0 * pens as f64 / time } else { 0.0 },
+                share(0),
+                share(1)
+            );
+        }
+    }
+    let _ = writeln!(
+        out,
+        "\nActing set per antigen, all worlds pooled: the share of the antigen's steps in which \
+         each set's antibody acted (β), and the set that acted the first time the antigen was \
+         presented (the most common over the runs, with how many runs). For the seeded systems \
+         the antibody is the seeds file's.\n"
+    );
+    let seeds = ds.seeds_files.get(e.name());
+    for &(sys, set) in &stl_rows(e) {
+        if sys == SystemId::Hdc {
+            continue;
+        }
+        let rs: Vec<&&crate::record::ActingRow> = acting
+            .iter()
+            .filter(|r| r.system == sys && r.set == set)
+            .collect();
+        let Some(first_row) = rs.first() else { continue };
+        let antigens = first_row.acted.len();
+        let sets = first_row.acted.first().map_or(0, Vec::len);
+        if sets == 0 {
+            continue;
+        }
+        let label = if set == SetId::None {
+            sys.label().to_string()
+        } else {
+            format!("{} {}", sys.label(), set.label())
+        };
+        let head: Vec<String> = (0..sets).map(|s| format!("set {s}")).collect();
+        let _ = writeln!(
+            out,
+            "**{label}**\n\n| antigen | steps | {} | first acting set | its antibody |\n|---|---|{}---|---|",
+            head.join(" | "),
+            "---|".repeat(sets)
+        );
+        for a in 0..antigens {
+            let counts: Vec<u64> = (0..sets)
+                .map(|s| {
+                    rs.iter()
+                        .map(|r| r.acted.get(a).and_then(|x| x.get(s)).copied().unwrap_or(0))
+                        .sum()
+                })
+                .collect();
+            let total: u64 = counts.iter().sum();
+            let cells: Vec<String> = counts
+                .iter()
+                .map(|&c| {
+                    if total == 0 {
+                        "–".into()
+                    } else {
+                        format!("{:.1} %", 100.0 * c as f64 / total as f64)
+                    }
+                })
+                .collect();
+            let mut firsts = vec![0usize; sets];
+            for r in &rs {
+                if let Some(Some(s)) = r.first.get(a)
+                    && *s < sets
+                {
+                    firsts[*s] += 1;
+                }
+            }
+            let (best, n) = firsts
+                .iter()
+                .enumerate()
+                .max_by_key(|&(i, n)| (*n, std::cmp::Reverse(i)))
+                .map_or((0, 0), |(i, n)| (i, *n));
+            let (first, ab) = if n == 0 {
+                ("–".to_string(), "–".to_string())
+            } else {
+                let ab = if set == SetId::None {
+                    seeds
+                        .and_then(|f| f.sets.get(best))
+                        .and_then(|s| s.antibodies.get(a))
+                        .map_or("–".to_string(), |x| {
+                            x.as_ref().map_or("null (random at seeding)".into(), |x| {
+                                format!("`{}`", x.antibody)
+                            })
+                        })
+                } else {
+                    "random set".into()
+                };
+                (format!("{best} ({n} of {} runs)", rs.len()), ab)
+            };
+            let _ = writeln!(
+                out,
+                "| {a} | {total} | {} | {first} | {ab} |",
+                cells.join(" | ")
+            );
+        }
+        let _ = writeln!(out);
+    }
+}
+
+/// The calibration section: the `experiments calibrate` grids (tables and heat maps) and the
+/// chosen point.
+pub fn calibration_section(out: &mut String, ds: &Dataset) {
+    if ds.calibration.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        out,
+        "## Calibration of the idiotypic constants (`experiments calibrate`)\n\n\
+         The paper chose b, k3, k1 and k2 \"to yield a mean idiotypic difference rate of \
+         approximately 20 %\" (§6.4) but published only the values (b = 100, k3 = 0, \
+         k1 = 0.85, k2 = 1.10), not the map. Each cell below is a batch of SIE trials (the \
+         sweep's SIE trial identities: the same layouts and controller seeds in every cell) with \
+         every other knob at its default; the band 15–25 % is framed in the rate maps and the \
+         default is framed thick. The data: `calibrate.csv` in this directory.\n"
+    );
+    for kind in [
+        crate::calibrate::GridKind::BK3,
+        crate::calibrate::GridKind::K1K2,
+    ] {
+        if !ds.calibration.iter().any(|r| r.grid == kind) {
+            continue;
+        }
+        let (ry, cx) = kind.axes();
+        let _ = writeln!(
+            out,
+            "### Grid {ry} × {cx}\n\n![difference rate, {ry} × {cx}]({})\n\n![mean ˢT, {ry} × {cx}]({})\n",
+            crate::calibrate::png_name(kind, "rate"),
+            crate::calibrate::png_name(kind, "T")
+        );
+        let rows: Vec<crate::calibrate::CellRow> = ds
+            .calibration
+            .iter()
+            .filter(|r| r.grid == kind)
+            .cloned()
+            .collect();
+        let _ = writeln!(out, "{}", crate::calibrate::markdown(&rows));
     }
 }

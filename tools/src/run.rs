@@ -16,7 +16,7 @@ use epuckd::antibody::Antibody;
 use epuckd::antigen::AntigenScheme;
 use epuckd::config::Config;
 use epuckd::seeds::SeedsFile;
-use epuckd::trial::{TrialSettings, run_stl_trial};
+use epuckd::trial::{TrialSettings, run_stl_trial_observed};
 use indicatif::{ProgressBar, ProgressStyle};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -26,7 +26,7 @@ use crate::plan::{
     Experiment, PlanParams, SetId, Shard, SystemId, TrialSpec, full_plan, name_id, random_set_seed,
 };
 use crate::record::{
-    CsvRow, HistoryRow, LtlRow, StlRow, canonicalise, read_csv, to_csv, write_atomic,
+    ActingRow, CsvRow, HistoryRow, LtlRow, StlRow, canonicalise, read_csv, to_csv, write_atomic,
 };
 use crate::report::{Dataset, Meta, render};
 
@@ -34,6 +34,8 @@ use crate::report::{Dataset, Meta, render};
 pub mod files {
     /// STL trials.
     pub const STL: &str = "stl.csv";
+    /// What each STL trial's controller did (acting sets per antigen, penalties).
+    pub const ACTING: &str = "stl_acting.csv";
     /// GA runs.
     pub const LTL: &str = "ltl.csv";
     /// GA generations.
@@ -147,7 +149,7 @@ impl StlInputs<'_> {
         s.with_context(|| format!("experiment {e} needs seeds for SIE/SRL"))
     }
 
-    fn run(&self, spec: &TrialSpec) -> anyhow::Result<StlRow> {
+    fn run(&self, spec: &TrialSpec) -> anyhow::Result<(StlRow, ActingRow)> {
         let TrialSpec::Stl {
             experiment,
             system,
@@ -193,8 +195,18 @@ impl StlInputs<'_> {
             .get(world)
             .with_context(|| format!("world {world} not loaded"))?;
         let mut sim = Sim::new(w, layout_seed);
-        let r = run_stl_trial(&mut controller, &mut sim, &self.cfg.settings);
-        Ok(StlRow {
+        let mut tally = epuckd::trial::ActingTally::default();
+        let r = run_stl_trial_observed(&mut controller, &mut sim, &self.cfg.settings, |_, step| {
+            tally.observe(&step.record)
+        });
+        let sets = match (seeds, random) {
+            (Some(s), _) => s.file.sets.len(),
+            (None, Some(net)) => net.sets(),
+            (None, None) => 0,
+        };
+        let acting = ActingRow::from_tally(spec, &tally, cfg.perception.antigens.count(), sets)
+            .with_context(|| format!("{spec:?}: not an STL trial"))?;
+        let row = StlRow {
             experiment,
             system,
             set,
@@ -209,7 +221,8 @@ impl StlInputs<'_> {
             contacts: r.contacts,
             cycles: r.cycles,
             difference_rate: r.difference_rate,
-        })
+        };
+        Ok((row, acting))
     }
 }
 
@@ -342,18 +355,21 @@ fn build_stl_inputs<'a>(cfg: &'a RunConfig, specs: &[TrialSpec]) -> anyhow::Resu
 }
 
 /// Run the STL trials among `specs` in parallel; rows in the order of `specs`.
-pub fn run_stl_trials(cfg: &RunConfig, specs: &[TrialSpec]) -> anyhow::Result<Vec<StlRow>> {
+pub fn run_stl_trials(
+    cfg: &RunConfig,
+    specs: &[TrialSpec],
+) -> anyhow::Result<(Vec<StlRow>, Vec<ActingRow>)> {
     let stl: Vec<TrialSpec> = specs
         .iter()
         .filter(|t| matches!(t, TrialSpec::Stl { .. }))
         .cloned()
         .collect();
     if stl.is_empty() {
-        return Ok(Vec::new());
+        return Ok((Vec::new(), Vec::new()));
     }
     let inputs = build_stl_inputs(cfg, &stl)?;
     let pb = progress_bar(stl.len(), cfg.progress, "stl");
-    let rows: anyhow::Result<Vec<StlRow>> = stl
+    let rows: anyhow::Result<Vec<(StlRow, ActingRow)>> = stl
         .par_iter()
         .map(|t| {
             let r = inputs.run(t);
@@ -362,7 +378,7 @@ pub fn run_stl_trials(cfg: &RunConfig, specs: &[TrialSpec]) -> anyhow::Result<Ve
         })
         .collect();
     pb.finish();
-    rows
+    Ok(rows?.into_iter().unzip())
 }
 
 /// The LTL runner: implemented in [`crate::ltl`].
@@ -382,7 +398,7 @@ pub fn run(cfg: &RunConfig, out: &Path, ltl: Option<LtlRunner>) -> anyhow::Resul
     } else {
         (Vec::new(), Vec::new())
     };
-    let stl = run_stl_trials(cfg, &specs)?;
+    let (stl, acting) = run_stl_trials(cfg, &specs)?;
     let sim_s = stl.iter().map(|r| r.t_s).sum();
     let mut seeds_files = BTreeMap::new();
     for (e, s) in [
@@ -398,6 +414,9 @@ pub fn run(cfg: &RunConfig, out: &Path, ltl: Option<LtlRunner>) -> anyhow::Resul
     let ds = Dataset {
         meta: meta_of(cfg),
         stl,
+        acting,
+        // a calibration already in the output directory stays in its report
+        calibration: crate::calibrate::read(out)?.unwrap_or_default(),
         ltl: ltl_rows,
         history,
         seeds_files,
@@ -459,10 +478,14 @@ fn write_rows<T: CsvRow>(dir: &Path, name: &str, rows: &[T]) -> anyhow::Result<(
 pub fn write_outputs(ds: &Dataset, out: &Path) -> anyhow::Result<()> {
     let mut ds = ds.clone();
     canonicalise(&mut ds.stl, files::STL)?;
+    canonicalise(&mut ds.acting, files::ACTING)?;
     canonicalise(&mut ds.ltl, files::LTL)?;
     ds.history.sort_by_key(|h| (h.key(), h.generation));
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     write_rows(out, files::STL, &ds.stl)?;
+    if !ds.acting.is_empty() {
+        write_rows(out, files::ACTING, &ds.acting)?;
+    }
     if !ds.ltl.is_empty() {
         write_rows(out, files::LTL, &ds.ltl)?;
         write_rows(out, files::HISTORY, &ds.history)?;
@@ -497,6 +520,8 @@ pub fn load_dataset(dir: &Path) -> anyhow::Result<Dataset> {
     let mut ds = Dataset {
         meta,
         stl: read_csv(&dir.join(files::STL))?,
+        acting: read_csv(&dir.join(files::ACTING))?,
+        calibration: crate::calibrate::read(dir)?.unwrap_or_default(),
         ltl: read_csv(&dir.join(files::LTL))?,
         history: read_csv(&dir.join(files::HISTORY))?,
         seeds_files: BTreeMap::new(),
@@ -509,6 +534,7 @@ pub fn load_dataset(dir: &Path) -> anyhow::Result<Dataset> {
         }
     }
     canonicalise(&mut ds.stl, files::STL)?;
+    canonicalise(&mut ds.acting, files::ACTING)?;
     canonicalise(&mut ds.ltl, files::LTL)?;
     Ok(ds)
 }
@@ -553,6 +579,10 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> anyhow::Result<(usize, usize)> {
             all.seeds_files.entry(k).or_insert(f);
         }
         all.stl.extend(ds.stl);
+        all.acting.extend(ds.acting);
+        if all.calibration.is_empty() {
+            all.calibration = ds.calibration;
+        }
         all.ltl.extend(ds.ltl);
         all.history.extend(ds.history);
     }
