@@ -34,8 +34,12 @@ fn example(p30: f64) -> IdiotypicNetwork {
     p[24] = p30;
     let mut rng = ChaCha8Rng::seed_from_u64(0);
     let abs = random_sets(5, 8, &mut rng);
+    // the example uses the paper's literal eq 7 constants (b = 100, k3 = 0)
     let mut net = IdiotypicNetwork::from_parts(
-        AisConfig::default(),
+        AisConfig {
+            k3: 0.0,
+            ..AisConfig::default()
+        },
         System::Sie,
         AntigenScheme::Eight,
         LimitsKind::Table2,
@@ -128,6 +132,7 @@ fn self_interaction_knob_lets_alpha_stimulate_itself() {
     let abs = random_sets(5, 8, &mut rng);
     let cfg = AisConfig {
         self_interaction: true,
+        k3: 0.0,
         ..AisConfig::default()
     };
     let mut net = IdiotypicNetwork::from_parts(

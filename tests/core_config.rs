@@ -89,3 +89,19 @@ mod props {
         }
     }
 }
+
+/// `config/paper-literal.toml` loads and restores the paper's literal constants where the
+/// defaults deviate (§6.4: b = 100, k3 = 0; §5.2 no self-interaction; §3 wander-only HDC).
+#[test]
+fn paper_literal_config_has_the_papers_constants() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/paper-literal.toml");
+    let c = Config::load(&path).unwrap();
+    assert_eq!((c.ais.b, c.ais.k3, c.ais.k1, c.ais.k2), (100.0, 0.0, 0.85, 1.10));
+    assert!(!c.ais.self_interaction);
+    assert!(!c.hdc.track_target);
+    // the only difference from the defaults is k3
+    let mut d = Config::default();
+    assert_ne!(d.ais.k3, 0.0);
+    d.ais.k3 = 0.0;
+    assert_eq!(c, d);
+}
