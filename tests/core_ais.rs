@@ -64,7 +64,10 @@ fn close(a: f64, b: f64, tol: f64) -> bool {
 #[test]
 fn worked_example_reproduced_to_four_decimals() {
     let mut net = example(0.55);
-    assert!(!net.config().self_interaction, "the default excludes α's own set");
+    assert!(
+        !net.config().self_interaction,
+        "the default excludes α's own set"
+    );
     // α = set 1 (P = 0.70), j_n = 1
     assert_eq!(net.first_stage(0), 1);
     // (ε, δ) before the selection changes C; α's row (set 1) is zero
@@ -147,7 +150,10 @@ fn self_interaction_knob_lets_alpha_stimulate_itself() {
     .unwrap();
     net.set_idiotope(&[Some(2), Some(1), Some(4), Some(1), Some(7)]);
     let (eps, del) = net.stimulation_suppression(1, 1);
-    assert!(close(eps, 0.2158, 1e-4) && close(del, 0.1504, 1e-4), "{eps} {del}");
+    assert!(
+        close(eps, 0.2158, 1e-4) && close(del, 0.1504, 1e-4),
+        "{eps} {del}"
+    );
     let sel = net.select(0);
     assert_eq!((sel.alpha, sel.beta), (1, 1));
     let s1 = net.last_strengths()[1];

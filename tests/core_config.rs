@@ -96,7 +96,10 @@ mod props {
 fn paper_literal_config_has_the_papers_constants() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/paper-literal.toml");
     let c = Config::load(&path).unwrap();
-    assert_eq!((c.ais.b, c.ais.k3, c.ais.k1, c.ais.k2), (100.0, 0.0, 0.85, 1.10));
+    assert_eq!(
+        (c.ais.b, c.ais.k3, c.ais.k1, c.ais.k2),
+        (100.0, 0.0, 0.85, 1.10)
+    );
     assert!(!c.ais.self_interaction);
     assert!(!c.hdc.track_target);
     // the only difference from the defaults is k3

@@ -233,10 +233,7 @@ fn render_system(a: &RenderArgs, kind: ControllerKind) -> anyhow::Result<ExitCod
     )?;
     let png = encode_png(&img).context("encoding the PNG")?;
     epuckd::atomic::write(&a.out, &png).with_context(|| format!("{}: writing", a.out.display()))?;
-    let first_seen = points
-        .iter()
-        .find(|p| p.record.antigen == 1)
-        .map(|p| p.t_s);
+    let first_seen = points.iter().find(|p| p.record.antigen == 1).map(|p| p.t_s);
     println!(
         "system={} world={} end={} t_s={:.1} collisions={} contacts={} steps={} difference_rate={:.4} first_seen_s={} out={}",
         kind,
@@ -314,7 +311,10 @@ fn overlay(
     let mut entries: Vec<(RGBColor, String)> = Vec::new();
     if by_set {
         for s in 0..sets {
-            entries.push((SET_COLOURS[s % SET_COLOURS.len()], format!("set {s} acts (β)")));
+            entries.push((
+                SET_COLOURS[s % SET_COLOURS.len()],
+                format!("set {s} acts (β)"),
+            ));
         }
     } else {
         for code in 0..scheme.count() as u8 {
@@ -343,8 +343,11 @@ fn overlay(
         .map(|(c, l)| (*c, l.as_str()))
         .chain(marks.iter().map(|(c, l)| (*c, *l)))
     {
-        root.draw(&Rectangle::new([(x0, y + 2), (x0 + 20, y + 10)], c.filled()))
-            .map_err(err)?;
+        root.draw(&Rectangle::new(
+            [(x0, y + 2), (x0 + 20, y + 10)],
+            c.filled(),
+        ))
+        .map_err(err)?;
         root.draw(&Text::new(l.to_string(), (x0 + 26, y), font.clone()))
             .map_err(err)?;
         y += line_h;

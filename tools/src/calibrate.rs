@@ -146,8 +146,7 @@ pub struct CellRow {
 }
 
 /// The CSV header.
-pub const HEADER: &str =
-    "grid,row,col,world,n,pooled_rate,run_rate,mean_T,mean_C,mean_q,failures";
+pub const HEADER: &str = "grid,row,col,world,n,pooled_rate,run_rate,mean_T,mean_C,mean_q,failures";
 
 impl CellRow {
     fn to_csv(&self) -> String {
@@ -206,7 +205,10 @@ pub fn read(dir: &Path) -> anyhow::Result<Option<Vec<CellRow>>> {
         .with_context(|| format!("cannot read {}", path.display()))?;
     let mut lines = text.lines();
     if lines.next() != Some(HEADER) {
-        bail!("{}:1: unexpected header; expected {HEADER:?}", path.display());
+        bail!(
+            "{}:1: unexpected header; expected {HEADER:?}",
+            path.display()
+        );
     }
     let mut out = Vec::new();
     for (i, l) in lines.enumerate() {
@@ -214,7 +216,8 @@ pub fn read(dir: &Path) -> anyhow::Result<Option<Vec<CellRow>>> {
             continue;
         }
         out.push(
-            CellRow::from_csv(l).map_err(|e| anyhow::anyhow!("{}:{}: {e}", path.display(), i + 2))?,
+            CellRow::from_csv(l)
+                .map_err(|e| anyhow::anyhow!("{}:{}: {e}", path.display(), i + 2))?,
         );
     }
     Ok(Some(out))
@@ -313,9 +316,13 @@ pub fn run(p: &CalibrateParams, progress: bool) -> anyhow::Result<Vec<CellRow>> 
                 world: p.worlds[w],
                 trial: t,
             };
-            let mut ctl =
-                AisController::for_system(&cfg, System::Sie, Some(&p.seeds), spec.seed(p.base_seed))
-                    .map_err(|e| anyhow::anyhow!("{e}"))?;
+            let mut ctl = AisController::for_system(
+                &cfg,
+                System::Sie,
+                Some(&p.seeds),
+                spec.seed(p.base_seed),
+            )
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
             let mut sim = Sim::new(&worlds[w], spec.layout_seed(p.base_seed));
             let res = run_stl_trial(&mut ctl, &mut sim, &p.settings);
             pb.inc(1);
@@ -446,7 +453,10 @@ pub fn write_maps(
                 .iter()
                 .find(|(k, _, _)| *k == kind)
                 .and_then(|&(_, r, c)| {
-                    Some((rv.iter().position(|&x| x == r)?, cv.iter().position(|&x| x == c)?))
+                    Some((
+                        rv.iter().position(|&x| x == r)?,
+                        cv.iter().position(|&x| x == c)?,
+                    ))
                 })
         };
         let (rv, cv, m) = matrix(rows, kind, "all", |r| r.run_rate);

@@ -53,7 +53,11 @@ pub fn colour(t: f64) -> RGBColor {
         (0.7, [227.0, 74.0, 51.0]),
         (1.0, [84.0, 39.0, 143.0]),
     ];
-    let t = if t.is_finite() { t.clamp(0.0, 1.0) } else { 0.0 };
+    let t = if t.is_finite() {
+        t.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
     let k = stops.iter().rposition(|(s, _)| *s <= t).unwrap_or(0).min(2);
     let (t0, c0) = stops[k];
     let (t1, c1) = stops[k + 1];
@@ -100,7 +104,8 @@ impl HeatMap<'_> {
                     };
                     root.draw(&Rectangle::new([(x0, y0), (x1, y1)], fill.filled()))
                         .map_err(|e| anyhow::anyhow!("{e}"))?;
-                    let in_band = matches!((v, self.band), (Some(v), Some((a, b))) if *v >= a && *v <= b);
+                    let in_band =
+                        matches!((v, self.band), (Some(v), Some((a, b))) if *v >= a && *v <= b);
                     let frame = if self.mark == Some((r, c)) {
                         3
                     } else if in_band {
@@ -152,7 +157,13 @@ impl HeatMap<'_> {
                 .map_err(|e| anyhow::anyhow!("{e}"))?;
             }
             text(&(self.format)(hi), sx + 22, top as i32 - 4, 12.0, &BLACK)?;
-            text(&(self.format)(lo), sx + 22, top as i32 + sh - 12, 12.0, &BLACK)?;
+            text(
+                &(self.format)(lo),
+                sx + 22,
+                top as i32 + sh - 12,
+                12.0,
+                &BLACK,
+            )?;
             root.present().map_err(|e| anyhow::anyhow!("{e}"))?;
         }
         Ok((w, h, buf))

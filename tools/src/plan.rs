@@ -69,18 +69,23 @@ pub enum SystemId {
     Uie,
     /// Unseeded, RL only.
     Url,
-    /// The hand-designed controller.
+    /// The hand-designed controller as the paper describes it (§3: wander, no steering
+    /// towards the target).
     Hdc,
+    /// The stronger HDC that steers towards a seen target (`hdc.track_target = true`; not
+    /// the paper's, an extra row of Table 8).
+    HdcTrack,
 }
 
 impl SystemId {
     /// All systems in the paper's order.
-    pub const ALL: [SystemId; 5] = [
+    pub const ALL: [SystemId; 6] = [
         SystemId::Sie,
         SystemId::Srl,
         SystemId::Uie,
         SystemId::Url,
         SystemId::Hdc,
+        SystemId::HdcTrack,
     ];
 
     /// Upper-case label as in Tables 8–10 (`SIE`, …, `HDC`).
@@ -91,6 +96,7 @@ impl SystemId {
             SystemId::Uie => "UIE",
             SystemId::Url => "URL",
             SystemId::Hdc => "HDC",
+            SystemId::HdcTrack => "HDC-T",
         }
     }
 
@@ -248,7 +254,8 @@ pub struct PlanParams {
     pub repeats: u32,
 }
 
-/// The (system, set) rows of an STL experiment: Table 8's seven for eight antigens; for nine
+/// The (system, set) rows of an STL experiment: Table 8's seven for eight antigens and the
+/// tracking HDC as an eighth (not in the paper); for nine
 /// antigens R1 only and no HDC (§6.6: "only R1 is used for the unseeded systems"; the HDC
 /// does not use antigens).
 pub fn stl_rows(experiment: Experiment) -> Vec<(SystemId, SetId)> {
@@ -263,6 +270,7 @@ pub fn stl_rows(experiment: Experiment) -> Vec<(SystemId, SetId)> {
             (Uie, R2),
             (Url, R2),
             (Hdc, None),
+            (HdcTrack, None),
         ],
         Experiment::Nine => vec![(Sie, None), (Srl, None), (Uie, R1), (Url, R1)],
         Experiment::Ltl => vec![],
@@ -479,7 +487,8 @@ mod tests {
         let plan = full_plan(&params());
         let count = |e| plan.iter().filter(|t| t.experiment() == e).count();
         assert_eq!(count(Experiment::Ltl), 2 * 6 * 10);
-        assert_eq!(count(Experiment::Stl), 7 * 3 * 30);
+        // Table 8's seven rows and the tracking HDC
+        assert_eq!(count(Experiment::Stl), 8 * 3 * 30);
         assert_eq!(count(Experiment::Nine), 4 * 3 * 30);
     }
 

@@ -26,6 +26,7 @@ fn system_colour(s: SystemId, set: SetId) -> Rgb<u8> {
         (SystemId::Url, SetId::R2) => Rgb([240, 120, 120]),
         (SystemId::Url, _) => Rgb([214, 39, 40]),
         (SystemId::Hdc, _) => Rgb([127, 127, 127]),
+        (SystemId::HdcTrack, _) => Rgb([190, 190, 190]),
     }
 }
 

@@ -992,7 +992,8 @@ fn verdicts(ds: &Dataset) -> Vec<(&'static str, &'static str, Verdict, String)> 
             text.push(format!("SIE fails {:.0} % in {w}", r[2]));
         }
         for (sys, set) in stl_rows(e) {
-            if sys == SystemId::Sie {
+            // the paper's systems only (HDC-T is our extra row)
+            if sys == SystemId::Sie || sys == SystemId::HdcTrack {
                 continue;
             }
             if let Some(r) = failure_rates(&cell_rows(&ds.stl, e, sys, set, w), &caps) {
@@ -1650,7 +1651,7 @@ pub fn acting_section(out: &mut String, ds: &Dataset, e: Experiment) {
                     .sum::<u64>() as f64
             };
             let share = |a: usize| {
-                if sys == SystemId::Hdc {
+                if crate::trace::ais_system(sys).is_none() {
                     "–".to_string()
                 } else {
                     format!("{:.0} %", 100.0 * by(a) / steps.max(1) as f64)
@@ -1663,7 +1664,11 @@ pub fn acting_section(out: &mut String, ds: &Dataset, e: Experiment) {
                 set.label(),
                 100.0 * diffs as f64 / steps.max(1) as f64,
                 100.0 * mean(&per_run),
-                if time > 0.0 { 1000.0 * pens as f64 / time } else { 0.0 },
+                if time > 0.0 {
+                    1000.0 * pens as f64 / time
+                } else {
+                    0.0
+                },
                 share(0),
                 share(1)
             );
@@ -1678,14 +1683,16 @@ pub fn acting_section(out: &mut String, ds: &Dataset, e: Experiment) {
     );
     let seeds = ds.seeds_files.get(e.name());
     for &(sys, set) in &stl_rows(e) {
-        if sys == SystemId::Hdc {
+        if crate::trace::ais_system(sys).is_none() {
             continue;
         }
         let rs: Vec<&&crate::record::ActingRow> = acting
             .iter()
             .filter(|r| r.system == sys && r.set == set)
             .collect();
-        let Some(first_row) = rs.first() else { continue };
+        let Some(first_row) = rs.first() else {
+            continue;
+        };
         let antigens = first_row.acted.len();
         let sets = first_row.acted.first().map_or(0, Vec::len);
         if sets == 0 {

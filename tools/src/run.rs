@@ -81,6 +81,9 @@ pub struct RunConfig {
     pub progress: bool,
     /// Result-changing command-line options, recorded in `meta.json` and the report.
     pub options: Vec<String>,
+    /// Camera range of the simulated e-puck (m); `None` = the simulator's default. The
+    /// modelling choice of how far the target can be seen (docs/stl.md).
+    pub camera_range_m: Option<f64>,
 }
 
 /// What a run did.
@@ -123,7 +126,7 @@ fn ais_system(s: SystemId) -> Option<System> {
         SystemId::Srl => Some(System::Srl),
         SystemId::Uie => Some(System::Uie),
         SystemId::Url => Some(System::Url),
-        SystemId::Hdc => None,
+        SystemId::Hdc | SystemId::HdcTrack => None,
     }
 }
 
@@ -181,20 +184,24 @@ impl StlInputs<'_> {
             (None, Some(net)) => network_digest(net),
             (None, None) => "-".into(),
         };
-        let mut controller = crate::trace::controller_for(
-            cfg,
-            system,
-            set,
-            seeds.map(|s| &s.file),
-            random,
-            seed,
-        )
-        .with_context(|| format!("{spec:?}"))?;
+        let mut controller =
+            crate::trace::controller_for(cfg, system, set, seeds.map(|s| &s.file), random, seed)
+                .with_context(|| format!("{spec:?}"))?;
         let w = self
             .worlds
             .get(world)
             .with_context(|| format!("world {world} not loaded"))?;
-        let mut sim = Sim::new(w, layout_seed);
+        let mut sim = match self.cfg.camera_range_m {
+            Some(r) => Sim::with_config(
+                w,
+                layout_seed,
+                epuck_sim::SimConfig {
+                    camera_range: r,
+                    ..epuck_sim::SimConfig::default()
+                },
+            ),
+            None => Sim::new(w, layout_seed),
+        };
         let mut tally = epuckd::trial::ActingTally::default();
         let r = run_stl_trial_observed(&mut controller, &mut sim, &self.cfg.settings, |_, step| {
             tally.observe(&step.record)

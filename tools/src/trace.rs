@@ -29,11 +29,12 @@ pub fn ais_system(s: SystemId) -> Option<System> {
         SystemId::Srl => Some(System::Srl),
         SystemId::Uie => Some(System::Uie),
         SystemId::Url => Some(System::Url),
-        SystemId::Hdc => None,
+        SystemId::Hdc | SystemId::HdcTrack => None,
     }
 }
 
-/// The controller of one STL trial, as the sweep builds it: the HDC, a seeded network from
+/// The controller of one STL trial, as the sweep builds it: the HDC (HDC-T: with
+/// `hdc.track_target = true`), a seeded network from
 /// `seeds`, or the random set `random` (R1/R2) — each with the trial's controller `seed`.
 pub fn controller_for(
     cfg: &Config,
@@ -44,16 +45,23 @@ pub fn controller_for(
     seed: u64,
 ) -> anyhow::Result<Box<dyn Controller + Send>> {
     Ok(match (ais_system(system), set) {
+        (None, _) if system == SystemId::HdcTrack => {
+            let mut c = cfg.clone();
+            c.hdc.track_target = true;
+            Box::new(HandDesignedController::new(&c, seed))
+        }
         (None, _) => Box::new(HandDesignedController::new(cfg, seed)),
         (Some(sys), SetId::None) => {
             let seeds = seeds.with_context(|| format!("{} needs a seeds file", system.label()))?;
             Box::new(
-                AisController::for_system(cfg, sys, Some(seeds), seed)
-                    .map_err(|e| anyhow::anyhow!("{}: cannot build the network: {e}", system.label()))?,
+                AisController::for_system(cfg, sys, Some(seeds), seed).map_err(|e| {
+                    anyhow::anyhow!("{}: cannot build the network: {e}", system.label())
+                })?,
             )
         }
         (Some(_), _) => {
-            let net = random.with_context(|| format!("{} {}: no random set", system.label(), set.label()))?;
+            let net = random
+                .with_context(|| format!("{} {}: no random set", system.label(), set.label()))?;
             Box::new(AisController::new(cfg, net.clone(), seed))
         }
     })
@@ -159,7 +167,11 @@ pub fn to_csv(points: &[TracePoint], sets: usize) -> String {
             let _ = write!(s, ",{}", opt(r.paratope.get(i).map(|x| format!("{x:.4}"))));
         }
         for i in 0..sets {
-            let _ = write!(s, ",{}", opt(r.concentrations.get(i).map(|x| format!("{x:.4}"))));
+            let _ = write!(
+                s,
+                ",{}",
+                opt(r.concentrations.get(i).map(|x| format!("{x:.4}")))
+            );
         }
         s.push('\n');
     }

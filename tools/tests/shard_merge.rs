@@ -71,6 +71,7 @@ fn config(shard: Shard) -> RunConfig {
         },
         progress: false,
         options: vec![],
+        camera_range_m: None,
     }
 }
 
@@ -83,7 +84,7 @@ fn shards_merged_equal_one_unsharded_run() {
     let tmp = tempfile::tempdir().unwrap();
     let whole = tmp.path().join("whole");
     let stats = run::run(&config(Shard::ALL), &whole, None).unwrap();
-    assert_eq!(stats.trials, (7 + 4) * 3);
+    assert_eq!(stats.trials, (8 + 4) * 3);
     let mut dirs = Vec::new();
     for k in 1..=3 {
         let d = tmp.path().join(format!("shard{k}"));
@@ -95,6 +96,7 @@ fn shards_merged_equal_one_unsharded_run() {
     assert_eq!(n, expected);
     for f in [
         files::STL,
+        files::ACTING,
         files::META,
         files::REPORT,
         "box_stl_q.png",

@@ -202,11 +202,25 @@ fn calibrate_cmd(a: CalibrateArgs) -> anyhow::Result<()> {
     for r in rows.iter().filter(|r| r.world == "all") {
         println!(
             "grid={} row={} col={} n={} rate_pooled={:.4} rate_run={:.4} mean_T={:.0} mean_q={:.0} failures={}",
-            r.grid.name(), r.row, r.col, r.n, r.pooled_rate, r.run_rate, r.t_s, r.q, r.failures
+            r.grid.name(),
+            r.row,
+            r.col,
+            r.n,
+            r.pooled_rate,
+            r.run_rate,
+            r.t_s,
+            r.q,
+            r.failures
         );
     }
     println!("cells={cells}");
-    println!("trials={}", rows.iter().filter(|r| r.world == "all").map(|r| r.n).sum::<usize>());
+    println!(
+        "trials={}",
+        rows.iter()
+            .filter(|r| r.world == "all")
+            .map(|r| r.n)
+            .sum::<usize>()
+    );
     println!("threads={}", rayon::current_num_threads());
     println!("wall_time_s={:.1}", start.elapsed().as_secs_f64());
     println!("csv={}", a.out.join(calibrate::CSV).display());
@@ -243,10 +257,17 @@ fn trace_cmd(a: TraceArgs) -> anyhow::Result<()> {
         base_seed: a.seed,
     };
     let (r, points) = trace(&p, &config, seeds.as_ref(), &TrialSettings::default())?;
-    let sets = points.iter().map(|p| p.record.paratope.len()).max().unwrap_or(0);
+    let sets = points
+        .iter()
+        .map(|p| p.record.paratope.len())
+        .max()
+        .unwrap_or(0);
     epuckd::atomic::write(&a.out, to_csv(&points, sets).as_bytes())
         .with_context(|| format!("{}: writing", a.out.display()))?;
-    let diffs = points.iter().filter(|p| p.record.idiotypic_difference).count();
+    let diffs = points
+        .iter()
+        .filter(|p| p.record.idiotypic_difference)
+        .count();
     let pens = points.iter().filter(|p| p.record.penalised).count();
     println!(
         "system={} set={} world={} trial={} end={} t_s={:.1} collisions={} steps={} differences={diffs} penalties={pens} out={}",
@@ -292,6 +313,10 @@ struct RunArgs {
     /// End a run at 100 collisions (daemon behaviour) instead of the paper's accounting.
     #[arg(long)]
     stop_at_collision_cap: bool,
+    /// Camera range of the simulated e-puck in metres (default: the simulator's, which sees
+    /// the target from anywhere in the arena).
+    #[arg(long)]
+    camera_range: Option<f64>,
     /// Worker threads (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
@@ -371,6 +396,12 @@ fn run_cmd(a: RunArgs) -> anyhow::Result<()> {
     if a.stop_at_collision_cap {
         options.push("--stop-at-collision-cap".into());
     }
+    if let Some(r) = a.camera_range {
+        if !(r.is_finite() && r > 0.0) {
+            anyhow::bail!("--camera-range {r}: expected a positive number of metres");
+        }
+        options.push(format!("--camera-range {r}"));
+    }
     let cfg = RunConfig {
         params,
         shard: a.shard,
@@ -383,6 +414,7 @@ fn run_cmd(a: RunArgs) -> anyhow::Result<()> {
         },
         progress: !a.quiet,
         options,
+        camera_range_m: a.camera_range,
     };
     let stats = run::run(&cfg, &a.out, Some(epuck_tools::ltl::run_ltl_trials))?;
     let wall = start.elapsed().as_secs_f64();
