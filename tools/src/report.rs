@@ -35,6 +35,35 @@ pub struct Meta {
     /// `--seeds FILE`, `--stop-at-collision-cap`), as given.
     #[serde(default)]
     pub options: Vec<String>,
+    /// The STL constants of this run that differ from the paper's text (§5.2, §6.4, §3), as
+    /// `key = value (paper: value)`; empty = the paper's literal constants.
+    #[serde(default)]
+    pub deviations: Vec<String>,
+}
+
+/// The STL constants of `cfg` that differ from the paper's text: eq 7's b and k3, eqs 9–10's
+/// k1 and k2 (§6.4), the self-interaction of eqs 9–10 (§5.2) and the HDC's target tracking (§3).
+pub fn paper_deviations(cfg: &epuckd::config::Config) -> Vec<String> {
+    let mut out = Vec::new();
+    for (k, v, p) in [
+        ("ais.b", cfg.ais.b, 100.0),
+        ("ais.k1", cfg.ais.k1, 0.85),
+        ("ais.k2", cfg.ais.k2, 1.10),
+        ("ais.k3", cfg.ais.k3, 0.0),
+    ] {
+        if v != p {
+            out.push(format!("{k} = {v} (paper §6.4: {p})"));
+        }
+    }
+    if cfg.ais.self_interaction {
+        out.push(
+            "ais.self_interaction = true (paper §5.2: α against the other antibodies only)".into(),
+        );
+    }
+    if cfg.hdc.track_target {
+        out.push("hdc.track_target = true (paper §3: the HDC only wanders)".into());
+    }
+    out
 }
 
 impl Meta {
@@ -386,6 +415,22 @@ pub fn render(ds: &Dataset) -> String {
             .count(),
         ds.ltl.len()
     );
+    if m.deviations.is_empty() {
+        let _ = writeln!(
+            out,
+            "Constants: the paper's literal ones (§6.4: b = 100, k3 = 0, k1 = 0.85, k2 = 1.10; \
+             §5.2: no idiotypic self-interaction; §3: the HDC only wanders).\n"
+        );
+    } else {
+        let _ = writeln!(
+            out,
+            "Constants that deviate from the paper's text in this run: {}. k3 is calibrated to \
+             the ≈ 20 % idiotypic difference rate the paper tuned its constants for (see the \
+             calibration section when present, and docs/stl.md); `--config \
+             config/paper-literal.toml` runs the literal constants.\n",
+            m.deviations.join("; ")
+        );
+    }
     if !m.seeds.is_empty() {
         let _ = writeln!(out, "Behaviour sets of the seeded systems:\n");
         for (k, v) in &m.seeds {
@@ -1102,6 +1147,10 @@ fn differences(out: &mut String, ds: &Dataset) {
             let mut ours: Vec<(String, f64)> = Vec::new();
             let mut theirs: Vec<(String, f64)> = Vec::new();
             for (sys, set) in stl_rows(e) {
+                // the paper's systems only; HDC-T (our extension) is compared below
+                if sys == SystemId::HdcTrack {
+                    continue;
+                }
                 let v = cell_values(&ds.stl, e, sys, set, w, metric);
                 let p = paper::table8(sys.label(), set.label()).and_then(|r| r[col]);
                 if v.is_empty() {
@@ -1131,6 +1180,20 @@ fn differences(out: &mut String, ds: &Dataset) {
                     metric.label()
                 ));
             }
+        }
+    }
+    // The tracking HDC (not the paper's) against SIE.
+    for w in STL_WORLDS {
+        let t = |sys| mean(&cell_values(&ds.stl, e, sys, SetId::None, w, Metric::T));
+        let (sie, hdc, hdct) = (t(SystemId::Sie), t(SystemId::Hdc), t(SystemId::HdcTrack));
+        if hdct.is_finite() && sie.is_finite() && hdct < sie {
+            items.push(format!(
+                "{w}: the tracking HDC (HDC-T, `hdc.track_target = true`, not the paper's) needs \
+                 ˢT {hdct:.0} s against SIE's {sie:.0} s and the paper's wander-only HDC's \
+                 {hdc:.0} s: steering straight at a seen target is the behaviour the seeded \
+                 antibodies must have evolved for antigen 1, and a hand-written one does it \
+                 from the first step."
+            ));
         }
     }
     // Significance disagreements in Table 9.
@@ -1509,6 +1572,7 @@ mod tests {
                 repeats: 0,
                 seeds: BTreeMap::new(),
                 options: vec![],
+                deviations: vec![],
             },
             stl,
             acting: vec![],

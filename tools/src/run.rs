@@ -473,6 +473,7 @@ pub fn meta_of(cfg: &RunConfig) -> Meta {
         repeats: cfg.params.repeats,
         seeds,
         options: cfg.options.clone(),
+        deviations: crate::report::paper_deviations(&cfg.config),
     }
 }
 
@@ -559,7 +560,8 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> anyhow::Result<(usize, usize)> {
         let same = ds.meta.base_seed == all.meta.base_seed
             && ds.meta.trials == all.meta.trials
             && ds.meta.repeats == all.meta.repeats
-            && ds.meta.options == all.meta.options;
+            && ds.meta.options == all.meta.options
+            && ds.meta.deviations == all.meta.deviations;
         let seeds_agree = ds
             .meta
             .seeds
