@@ -34,7 +34,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::antibody::{Antibody, AntibodyLimits, LimitsKind};
 use crate::antigen::AntigenScheme;
-use crate::seeds::SeedsFile;
+use crate::seeds::{Eq4Params, SeedingConfig, SeedsFile};
 
 /// The four STL systems of §6.4.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -129,6 +129,8 @@ pub struct AisConfig {
     pub penalty_rl: f64,
     /// Unseeded systems replace antibodies with P below this (§5.3: 0.1).
     pub replace_below: f64,
+    /// How a seeds file becomes the initial P (eqs 3, 4; `[ais.seeding]`).
+    pub seeding: SeedingConfig,
 }
 
 impl Default for AisConfig {
@@ -157,6 +159,7 @@ impl Default for AisConfig {
             penalty_idiotypic: 0.5,
             penalty_rl: 1.0,
             replace_below: 0.1,
+            seeding: SeedingConfig::default(),
         }
     }
 }
@@ -212,7 +215,24 @@ impl AisConfig {
         if self.idiotope_period == 0 {
             return Err("ais.idiotope_period must be ≥ 1".into());
         }
+        if !(self.seeding.p_floor.is_finite() && self.seeding.p_floor >= 0.0) {
+            return Err(format!(
+                "ais.seeding.p_floor = {} must be a finite number ≥ 0",
+                self.seeding.p_floor
+            ));
+        }
         Ok(())
+    }
+
+    /// The constants of eqs 3 and 4 for [`SeedsFile::initial_paratope`].
+    pub fn eq4(&self) -> Eq4Params {
+        Eq4Params {
+            rho: self.rho,
+            phi: self.phi,
+            p_min: self.p_min,
+            p_max: self.p_max,
+            random_p: (self.random_p_min, self.random_p_max),
+        }
     }
 
     /// The penalty of §5.3 for `system`.
@@ -447,9 +467,10 @@ impl IdiotypicNetwork {
         Self::from_parts(cfg, system, scheme, limits_kind, antibodies, p, rng)
     }
 
-    /// A seeded network (§5.1): the sets of `seeds`, `P_ij = clamp(E_ij μ_i / φ)` (eqs 3, 4)
-    /// with `μ` from `f_i = T_i + ρ C_i`; a null antibody becomes a random one (within
-    /// `limits_kind`) with P ~ U[random_p_min, random_p_max] (algorithm-notes §5.4 item 6).
+    /// A seeded network (§5.1): the sets of `seeds`, P from eqs 3, 4 as `cfg.seeding` says
+    /// ([`SeedsFile::initial_paratope`]: ties broken by `E μ`, E or at random, never by set
+    /// index); a null antibody becomes a random one (within `limits_kind`) with
+    /// P ~ U[random_p_min, random_p_max] (algorithm-notes §5.4 item 6).
     pub fn seeded<R: Rng + ?Sized>(
         cfg: AisConfig,
         system: System,
@@ -463,29 +484,21 @@ impl IdiotypicNetwork {
             .map_err(|e| AisError::Seeds(e.to_string()))?;
         let scheme = seeds.antigens;
         let (v, y) = (seeds.sets.len(), scheme.count());
-        let f: Vec<f64> = seeds
-            .sets
-            .iter()
-            .map(|s| s.t + cfg.rho * f64::from(s.c))
-            .collect();
-        if let Some((i, x)) = f.iter().enumerate().find(|(_, x)| x.is_nan() || **x <= 0.0) {
-            return Err(AisError::Seeds(format!(
-                "sets[{i}]: absolute fitness T + ρC = {x} must be > 0 for eq 3"
-            )));
-        }
-        let mu = relative_fitness(&f);
+        let seeded_p = seeds
+            .initial_paratope(&cfg.eq4(), &cfg.seeding, rng)
+            .map_err(|e| AisError::Seeds(e.to_string()))?;
         let limits = limits_kind.limits();
         let mut antibodies = Vec::with_capacity(v);
         let mut p = DMatrix::zeros(v, y);
         for (i, set) in seeds.sets.iter().enumerate() {
             let mut row = Vec::with_capacity(y);
             for (j, a) in set.antibodies.iter().enumerate() {
-                match a {
-                    Some(a) => {
+                match (a, seeded_p[i][j]) {
+                    (Some(a), Some(sp)) => {
                         row.push(a.antibody);
-                        p[(i, j)] = (a.e * mu[i] / cfg.phi).clamp(cfg.p_min, cfg.p_max);
+                        p[(i, j)] = sp.p;
                     }
-                    None => {
+                    _ => {
                         row.push(Antibody::random(&limits, rng));
                         p[(i, j)] = random_p(&cfg, rng);
                     }

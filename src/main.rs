@@ -23,6 +23,8 @@ enum Command {
     Evolve(cli::evolve::Args),
     /// Simulator tools (render a world to PNG, ...).
     Sim(cli::sim::Args),
+    /// Seeds-file tools: `seeds show FILE` (the antibody each antigen starts with, its P).
+    Seeds(cli::seeds::Args),
 }
 
 fn main() -> std::process::ExitCode {
@@ -32,6 +34,7 @@ fn main() -> std::process::ExitCode {
         Some(Command::VirtualRobot(a)) => cli::virtual_robot::main(a),
         Some(Command::Evolve(a)) => cli::evolve::main(a),
         Some(Command::Sim(a)) => cli::sim::main(a),
+        Some(Command::Seeds(a)) => cli::seeds::main(a),
     };
     match result {
         Ok(code) => code,

@@ -14,6 +14,7 @@
 //! | `rng_seed` | integer | the GA's RNG seed |
 //! | `generations` | integer | generations the GA ran |
 //! | `knobs` | object | the GA's configuration, free-form (kept for provenance, not interpreted) |
+//! | `attempts` | array (optional, default `[]`) | every GA run made to get this file (§6.4: the GA is re-run with the next derived seed until the target is met), in order; the last one produced the sets. Each `{ "seed", "generations", "stop_reason", "T", "C", "met" }`: RNG seed, generations run, the criterion that stopped it (`stl_target`, `generation_limit`, …, or `max_generations`), the assessed mean ᴸT and ᴸC of its final generation, and whether it met the target |
 //! | `sets` | array | the antibody sets (the paper's five), each an object: |
 //! | `sets[i].T` | number ≥ 0 | LTL task time `ᴸTᵢ` of the robot the set came from, s |
 //! | `sets[i].C` | integer ≥ 0 | LTL collisions `ᴸCᵢ` |
@@ -146,8 +147,34 @@ pub struct SeedsFile {
     pub generations: u32,
     /// The GA's knobs (free-form object).
     pub knobs: Value,
+    /// Every GA run made to get this file, in order; the last one is the run the sets come
+    /// from (§6.4 re-runs). Empty in files written before attempts were recorded.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub attempts: Vec<GaAttempt>,
     /// The sets.
     pub sets: Vec<SeedSet>,
+}
+
+/// One GA run made while evolving a seeds file (§6.4: the GA is re-run until its final
+/// generation meets the target).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GaAttempt {
+    /// The run's RNG seed.
+    pub seed: u64,
+    /// Generations it ran.
+    pub generations: u32,
+    /// The criterion that stopped it (`stl_target`, `generation_limit`, …), or
+    /// `max_generations` when a generation cap ended it.
+    pub stop_reason: String,
+    /// Assessed mean ᴸT of its final generation, s.
+    #[serde(rename = "T")]
+    pub t: f64,
+    /// Assessed mean ᴸC of its final generation.
+    #[serde(rename = "C")]
+    pub c: f64,
+    /// Whether it met the target it was run for.
+    pub met: bool,
 }
 
 /// A seeds file that cannot be read, parsed, validated or written.
@@ -308,6 +335,7 @@ impl SeedsFile {
                 "rng_seed",
                 "generations",
                 "knobs",
+                "attempts",
                 "sets",
             ],
         )?;
@@ -322,6 +350,10 @@ impl SeedsFile {
         let generations: u32 = cx.take(top, "", "generations")?;
         let knobs: Value = cx.take(top, "", "knobs")?;
         cx.object(&knobs, "knobs")?;
+        let attempts: Vec<GaAttempt> = match top.get("attempts") {
+            None => Vec::new(),
+            Some(_) => cx.take(top, "", "attempts")?,
+        };
         let sets_v: Vec<Value> = cx.take(top, "", "sets")?;
         if sets_v.is_empty() {
             return Err(cx.err("sets", "must hold at least one antibody set, got []"));
@@ -374,6 +406,7 @@ impl SeedsFile {
             rng_seed,
             generations,
             knobs,
+            attempts,
             sets,
         };
         file.validate_in(origin)?;
@@ -459,6 +492,358 @@ impl SeedsFile {
     }
 }
 
+/// How φ of eq 4 scales `E_ij μ_i` into a paratope value.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Eq4Scaling {
+    /// `P_ij = E_ij μ_i / φ` with the one constant φ = `ais.phi` (20), clamped to
+    /// `[p_min, p_max]`: the paper's text. Every product above φ becomes P = 1, so several
+    /// antibodies of an antigen can start tied at the top.
+    Fixed,
+    /// `P_ij = E_ij μ_i / φ_j` with `φ_j = max_i E_ij μ_i` of antigen `j`'s column: the
+    /// column's best antibody starts at `p_max`, the others in proportion, so no product is
+    /// clamped and the column keeps its ranking (the default; a deviation, `fixed` is the
+    /// paper's text).
+    #[default]
+    PerAntigen,
+}
+
+/// `[ais.seeding]`: how a seeds file becomes the initial paratope matrix (eqs 3, 4; where the
+/// paper is silent or its text loses the ranking, each deviation is a knob whose paper value
+/// is named).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SeedingConfig {
+    /// φ of eq 4: one constant (`fixed`, the paper) or each antigen's largest `E μ`
+    /// (`per_antigen`, default).
+    pub scaling: Eq4Scaling,
+    /// Lowest seeded P (paper: 0, the clamp of §5.3). Eq 6 rescales a column
+    /// multiplicatively, so a P of exactly 0 stays 0 until that antibody is itself scored,
+    /// and the first stage never picks it while any other P of its antigen is above 0: an
+    /// evolved antibody with `E ≤ 0` (replaced, or never used in the robot's final run)
+    /// would be dead from the start. With a floor it starts last but alive. Default 0.05.
+    pub p_floor: f64,
+    /// When no antibody of an antigen carries information (every entry null or `E = 0`: none
+    /// acted in its robot's final run), give the column random P in
+    /// `[random_p_min, random_p_max)`, as for null antibodies and unseeded systems, instead
+    /// of eq 4's all-equal values (default true; false is the paper's text).
+    pub untested_random: bool,
+}
+
+impl Default for SeedingConfig {
+    fn default() -> Self {
+        SeedingConfig {
+            scaling: Eq4Scaling::PerAntigen,
+            p_floor: 0.05,
+            untested_random: true,
+        }
+    }
+}
+
+impl SeedingConfig {
+    /// The paper's text: fixed φ, no floor, untested columns as eq 4 gives them.
+    pub fn paper() -> SeedingConfig {
+        SeedingConfig {
+            scaling: Eq4Scaling::Fixed,
+            p_floor: 0.0,
+            untested_random: false,
+        }
+    }
+}
+
+/// The constants of eqs 3 and 4 the seeding needs (from `[ais]`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Eq4Params {
+    /// ρ of eq 2 inside eq 3 (8).
+    pub rho: f64,
+    /// φ of eq 4 (20), used by [`Eq4Scaling::Fixed`].
+    pub phi: f64,
+    /// Lowest P (0).
+    pub p_min: f64,
+    /// Highest P (1).
+    pub p_max: f64,
+    /// Random P range for untested columns (0.25, 0.75).
+    pub random_p: (f64, f64),
+}
+
+/// Where an initial P came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PSource {
+    /// Eq 4.
+    Eq4,
+    /// Eq 4 gave less than the floor.
+    Floor,
+    /// The antigen's column carried no information: random.
+    Untested,
+}
+
+/// One seeded paratope value.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SeededP {
+    /// The initial `P_ij`.
+    pub p: f64,
+    /// How it was obtained.
+    pub source: PSource,
+    /// Its value before ties were separated.
+    pub untied: f64,
+}
+
+/// What decided which antibody an antigen starts with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Decided {
+    /// The highest P, alone (or the antigen has one antibody).
+    P,
+    /// Tied P (clamped or floored), the larger unclamped `E μ`.
+    Product,
+    /// Tied P and `E μ`, the larger E.
+    E,
+    /// Tied on all of them: the random draw (differs from trial to trial).
+    Random,
+    /// No antibody of the antigen acted in the final LTL run: random P.
+    Untested,
+}
+
+/// The antibody one antigen starts with.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct StartingAntibody {
+    /// The set it comes from.
+    pub set: usize,
+    /// The antibody.
+    pub antibody: Antibody,
+    /// Its final LTL E.
+    pub e: f64,
+    /// Its initial P.
+    pub p: f64,
+    /// The runner-up's initial P, if any.
+    pub runner_up: Option<f64>,
+    /// What made it the first choice.
+    pub decided: Decided,
+}
+
+/// The step by which tied P values are separated (far below any RL score of Table 4).
+pub const TIE_STEP: f64 = 1e-6;
+
+impl SeedsFile {
+    /// Eq 3: the relative fitness `μ_i = 1 / (f_i Σ_k 1/f_k)` of each set, `f_i = T_i + ρ C_i`.
+    pub fn relative_fitness(&self, rho: f64) -> Result<Vec<f64>, SeedsError> {
+        let cx = Ctx {
+            origin: "(in memory)",
+        };
+        let f: Vec<f64> = self
+            .sets
+            .iter()
+            .map(|s| s.t + rho * f64::from(s.c))
+            .collect();
+        if let Some((i, x)) = f
+            .iter()
+            .enumerate()
+            .find(|(_, x)| !(x.is_finite() && **x > 0.0))
+        {
+            return Err(cx.err(
+                format!("sets[{i}]"),
+                format!("absolute fitness T + ρC = {x} must be > 0 for eq 3"),
+            ));
+        }
+        let inv: f64 = f.iter().map(|x| 1.0 / x).sum();
+        Ok(f.iter().map(|x| 1.0 / (x * inv)).collect())
+    }
+
+    /// The initial paratope `P[set][antigen]` of a seeded network (eqs 3, 4 with
+    /// `knobs`); `None` for null antibodies, which the network replaces by random ones.
+    ///
+    /// Within each antigen, antibodies with equal P are told apart — by the unclamped
+    /// `E μ`, then by `E`, then at random with `rng`, never by their set index — and
+    /// separated by [`TIE_STEP`] per rank, so the first stage's argmax never falls back on
+    /// the index at the start. `rng` is drawn from the same number of times whatever the
+    /// values (one draw per antibody, then one per antibody of an untested column).
+    pub fn initial_paratope<R: rand::Rng + ?Sized>(
+        &self,
+        eq: &Eq4Params,
+        knobs: &SeedingConfig,
+        rng: &mut R,
+    ) -> Result<Vec<Vec<Option<SeededP>>>, SeedsError> {
+        use rand::RngExt;
+        let mu = self.relative_fitness(eq.rho)?;
+        let (v, y) = (self.sets.len(), self.antigens.count());
+        let floor = knobs.p_floor.clamp(eq.p_min, eq.p_max);
+        let mut out: Vec<Vec<Option<SeededP>>> = vec![vec![None; y]; v];
+        let keys: Vec<Vec<u64>> = (0..v)
+            .map(|_| (0..y).map(|_| rng.random::<u64>()).collect())
+            .collect();
+        for j in 0..y {
+            let members: Vec<(usize, f64, f64)> = (0..v)
+                .filter_map(|i| {
+                    self.sets[i]
+                        .antibodies
+                        .get(j)
+                        .copied()
+                        .flatten()
+                        .map(|a| (i, a.e, a.e * mu[i]))
+                })
+                .collect();
+            if members.is_empty() {
+                continue;
+            }
+            if knobs.untested_random && members.iter().all(|m| m.1 == 0.0) {
+                let (lo, hi) = eq.random_p;
+                for &(i, _, _) in &members {
+                    let p = if hi > lo {
+                        rng.random_range(lo..hi)
+                    } else {
+                        lo
+                    };
+                    out[i][j] = Some(SeededP {
+                        p,
+                        source: PSource::Untested,
+                        untied: p,
+                    });
+                }
+                continue;
+            }
+            let phi = match knobs.scaling {
+                Eq4Scaling::Fixed => eq.phi,
+                Eq4Scaling::PerAntigen => {
+                    let m = members
+                        .iter()
+                        .map(|m| m.2)
+                        .fold(f64::NEG_INFINITY, f64::max);
+                    if m > 0.0 {
+                        m / eq.p_max.max(f64::MIN_POSITIVE)
+                    } else {
+                        eq.phi
+                    }
+                }
+            };
+            let mut vals: Vec<(usize, f64, f64, f64, PSource)> = members
+                .iter()
+                .map(|&(i, e, prod)| {
+                    let p = (prod / phi).clamp(eq.p_min, eq.p_max);
+                    if p < floor {
+                        (i, floor, prod, e, PSource::Floor)
+                    } else {
+                        (i, p, prod, e, PSource::Eq4)
+                    }
+                })
+                .collect();
+            // Best first: P, then the unclamped product, then E, then the random key.
+            vals.sort_by(|a, b| {
+                b.1.total_cmp(&a.1)
+                    .then(b.2.total_cmp(&a.2))
+                    .then(b.3.total_cmp(&a.3))
+                    .then(keys[b.0][j].cmp(&keys[a.0][j]))
+            });
+            let untied: Vec<f64> = vals.iter().map(|x| x.1).collect();
+            let mut k = 0;
+            while k < vals.len() {
+                let mut n = 1;
+                while k + n < vals.len() && vals[k + n].1 == vals[k].1 {
+                    n += 1;
+                }
+                let base = vals[k].1;
+                let up = base + (n as f64 - 1.0) * TIE_STEP <= eq.p_max;
+                for r in 0..n {
+                    let x = &mut vals[k + r];
+                    x.1 = if up {
+                        base + (n - 1 - r) as f64 * TIE_STEP
+                    } else {
+                        base - r as f64 * TIE_STEP
+                    };
+                }
+                k += n;
+            }
+            for ((i, p, _, _, source), untied) in vals.into_iter().zip(untied) {
+                out[i][j] = Some(SeededP { p, source, untied });
+            }
+        }
+        Ok(out)
+    }
+
+    /// For each antigen, the antibody the first stage picks at the start (the highest
+    /// initial P, [`Self::initial_paratope`]) and what decided it. `None` for an antigen whose
+    /// antibodies are all null (the network draws random ones).
+    pub fn starting_antibodies<R: rand::Rng + ?Sized>(
+        &self,
+        eq: &Eq4Params,
+        knobs: &SeedingConfig,
+        rng: &mut R,
+    ) -> Result<Vec<Option<StartingAntibody>>, SeedsError> {
+        let p = self.initial_paratope(eq, knobs, rng)?;
+        let mu = self.relative_fitness(eq.rho)?;
+        Ok((0..self.antigens.count())
+            .map(|j| {
+                let mut col: Vec<(usize, SeededP, SeedAntibody)> = (0..p.len())
+                    .filter_map(|i| {
+                        let a = self.sets[i].antibodies.get(j).copied().flatten()?;
+                        p[i][j].map(|x| (i, x, a))
+                    })
+                    .collect();
+                col.sort_by(|a, b| b.1.p.total_cmp(&a.1.p));
+                let (i, top, a) = *col.first()?;
+                let second = col.get(1);
+                let decided = match second {
+                    _ if top.source == PSource::Untested => Decided::Untested,
+                    None => Decided::P,
+                    Some(&(_, s, _)) if s.untied != top.untied => Decided::P,
+                    Some(&(k, _, b)) if b.e * mu[k] != a.e * mu[i] => Decided::Product,
+                    Some(&(_, _, b)) if b.e != a.e => Decided::E,
+                    Some(_) => Decided::Random,
+                };
+                Some(StartingAntibody {
+                    set: i,
+                    antibody: a.antibody,
+                    e: a.e,
+                    p: top.p,
+                    runner_up: second.map(|x| x.1.p),
+                    decided,
+                })
+            })
+            .collect())
+    }
+
+    /// A Markdown table of [`Self::starting_antibodies`]: antigen, set, antibody, E, P, the
+    /// runner-up's P and what decided.
+    pub fn starting_table<R: rand::Rng + ?Sized>(
+        &self,
+        eq: &Eq4Params,
+        knobs: &SeedingConfig,
+        rng: &mut R,
+    ) -> Result<String, SeedsError> {
+        use std::fmt::Write as _;
+        let rows = self.starting_antibodies(eq, knobs, rng)?;
+        let mut out = String::from(
+            "| antigen | set | antibody | E | P | runner-up P | decided by |\n|---|---|---|---|---|---|---|\n",
+        );
+        for (j, r) in rows.iter().enumerate() {
+            match r {
+                None => {
+                    let _ = writeln!(out, "| {j} | - | (all null: random) | - | - | - | - |");
+                }
+                Some(r) => {
+                    let _ = writeln!(
+                        out,
+                        "| {j} | {} | {} | {:.0} | {:.3} | {} | {} |",
+                        r.set,
+                        r.antibody,
+                        r.e,
+                        r.p,
+                        r.runner_up.map_or("-".into(), |x| format!("{x:.3}")),
+                        match r.decided {
+                            Decided::P => "P",
+                            Decided::Product => "E·μ (tied P)",
+                            Decided::E => "E (tied P, E·μ)",
+                            Decided::Random => "random (full tie)",
+                            Decided::Untested => "random (untested antigen)",
+                        }
+                    );
+                }
+            }
+        }
+        Ok(out)
+    }
+}
+
 impl Ctx<'_> {
     fn take_opt<T: serde::de::DeserializeOwned>(
         &self,
@@ -506,6 +891,14 @@ mod tests {
             rng_seed: 42,
             generations: 7,
             knobs: serde_json::json!({"populations": 5}),
+            attempts: vec![GaAttempt {
+                seed: 42,
+                generations: 7,
+                stop_reason: "stl_target".into(),
+                t: 301.0,
+                c: 11.5,
+                met: true,
+            }],
             sets: (0..5)
                 .map(|i| SeedSet {
                     t: 300.0 + f64::from(i),
@@ -536,5 +929,100 @@ mod tests {
             .replace("\"generations\"", "\"generatons\"");
         let e = SeedsFile::from_json_str(&text, "x.json").unwrap_err();
         assert_eq!(e.field(), Some("generatons"), "{e}");
+    }
+
+    fn two_sets(t: [f64; 2], e: [[f64; 8]; 2]) -> SeedsFile {
+        let mut f = sample();
+        f.sets.truncate(2);
+        for (i, s) in f.sets.iter_mut().enumerate() {
+            s.t = t[i];
+            s.c = 0;
+            for (j, a) in s.antibodies.iter_mut().enumerate() {
+                let mut x = sample().sets[0].antibodies[j].unwrap();
+                x.e = e[i][j];
+                *a = Some(x);
+            }
+        }
+        f
+    }
+
+    const EQ: Eq4Params = Eq4Params {
+        rho: 8.0,
+        phi: 20.0,
+        p_min: 0.0,
+        p_max: 1.0,
+        random_p: (0.25, 0.75),
+    };
+
+    fn p_of(f: &SeedsFile, knobs: &SeedingConfig, seed: u64) -> Vec<Vec<f64>> {
+        use rand::SeedableRng;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        f.initial_paratope(&EQ, knobs, &mut rng)
+            .unwrap()
+            .iter()
+            .map(|r| r.iter().map(|x| x.unwrap().p).collect())
+            .collect()
+    }
+
+    #[test]
+    fn eq3_eq4_by_hand_and_ties_never_by_index() {
+        // f = 100, 300 → μ = 0.75, 0.25 (eq 3).
+        let f = two_sets(
+            [100.0, 300.0],
+            [
+                [40.0, 100.0, 0.0, -5.0, 8.0, 0.0, 0.0, 0.0],
+                [40.0, 100.0, 0.0, 0.0, 40.0, 0.0, 0.0, 0.0],
+            ],
+        );
+        let mu = f.relative_fitness(8.0).unwrap();
+        assert!((mu[0] - 0.75).abs() < 1e-12 && (mu[1] - 0.25).abs() < 1e-12);
+        let paper = p_of(&f, &SeedingConfig::paper(), 1);
+        // antigen 0: E μ = 30, 10 → P = clamp(1.5) = 1, 0.5.
+        assert_eq!(paper[0][0], 1.0);
+        assert!((paper[1][0] - 0.5).abs() < 1e-12);
+        // antigen 1: E μ = 75, 25 both clamp to 1: the tie goes to the larger E μ (set 0),
+        // the other one step below.
+        assert_eq!(paper[0][1], 1.0);
+        assert_eq!(paper[1][1], 1.0 - TIE_STEP);
+        // antigen 4: E μ = 6 vs 10 → 0.3 < 0.5: set 1 first although set 0 is fitter.
+        assert!((paper[0][4] - 0.3).abs() < 1e-12 && (paper[1][4] - 0.5).abs() < 1e-12);
+        // antigen 3 (paper): 0 vs 0 (E = −5 clamps): the tie goes to the larger E μ, set 1.
+        assert!(paper[1][3] > paper[0][3]);
+        // antigen 2 (paper): untested column stays 0, tie separated at random.
+        assert!(paper[0][2] != paper[1][2] && paper[0][2].max(paper[1][2]) <= TIE_STEP);
+
+        let ours = p_of(&f, &SeedingConfig::default(), 1);
+        // per antigen: φ_0 = 30 → 1, 1/3.
+        assert_eq!(ours[0][0], 1.0);
+        assert!((ours[1][0] - 1.0 / 3.0).abs() < 1e-12);
+        // φ_1 = 75 → 1, 1/3: no clamp, no tie.
+        assert!((ours[1][1] - 1.0 / 3.0).abs() < 1e-12);
+        // antigen 3: floor 0.05 for both, set 1 (E μ = 0 > −3.75) one step above.
+        assert_eq!(ours[0][3], 0.05);
+        assert_eq!(ours[1][3], 0.05 + TIE_STEP);
+        // antigen 2: untested → random in [0.25, 0.75).
+        for i in 0..2 {
+            assert!((0.25..0.75).contains(&ours[i][2]), "{}", ours[i][2]);
+        }
+    }
+
+    #[test]
+    fn full_ties_go_either_way_with_the_rng() {
+        let f = two_sets([200.0, 200.0], [[50.0; 8], [50.0; 8]]);
+        let mut wins = [0; 2];
+        for seed in 0..40 {
+            let p = p_of(&f, &SeedingConfig::default(), seed);
+            for j in 0..8 {
+                assert_ne!(p[0][j], p[1][j]);
+                wins[usize::from(p[1][j] > p[0][j])] += 1;
+            }
+        }
+        assert!(wins[0] > 60 && wins[1] > 60, "{wins:?}");
+        use rand::SeedableRng;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let start = f
+            .starting_antibodies(&EQ, &SeedingConfig::default(), &mut rng)
+            .unwrap();
+        assert!(start.iter().flatten().all(|s| s.decided == Decided::Random));
     }
 }

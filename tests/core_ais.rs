@@ -204,17 +204,18 @@ fn seeded_initialisation_eqs_3_4() {
         rng_seed: 1,
         generations: 3,
         knobs: serde_json::json!({}),
+        attempts: Vec::new(),
         sets,
     };
     let mut rng = ChaCha8Rng::seed_from_u64(9);
-    let net = IdiotypicNetwork::seeded(
-        AisConfig::default(),
-        System::Sie,
-        &seeds,
-        LimitsKind::Stl,
-        &mut rng,
-    )
-    .unwrap();
+    // the paper's text of eqs 3, 4 (fixed φ, no floor); ties are separated by at most a few
+    // TIE_STEPs (1e-6), never left to the set index
+    let paper = AisConfig {
+        seeding: epuckd::seeds::SeedingConfig::paper(),
+        ..AisConfig::default()
+    };
+    let net =
+        IdiotypicNetwork::seeded(paper, System::Sie, &seeds, LimitsKind::Stl, &mut rng).unwrap();
     let f = [100.0, 200.0, 400.0, 400.0, 800.0];
     let inv: f64 = f.iter().map(|x| 1.0 / x).sum();
     for i in 0..5 {
@@ -229,7 +230,7 @@ fn seeded_initialisation_eqs_3_4() {
             }
             let e = 10.0 * j as f64 - 10.0;
             let want = (e * mu / 20.0).clamp(0.0, 1.0);
-            assert!(close(net.paratope()[(i, j)], want, 1e-12), "P_{i}{j}");
+            assert!(close(net.paratope()[(i, j)], want, 1e-5), "P_{i}{j}");
             assert_eq!(net.antibody(i, j).s, 200);
         }
     }
@@ -240,7 +241,7 @@ fn seeded_initialisation_eqs_3_4() {
         20.0 * (1.0 / (800.0 * inv)) / 20.0,
         1e-12
     ));
-    assert_eq!(net.paratope()[(1, 0)], 0.0); // E < 0 → 0
+    assert!(net.paratope()[(1, 0)] < 1e-5); // E < 0 → 0
     // idiotope: at most one per set, each a below-mean candidate
     let sigma = net.initial_means();
     for (i, j) in net.idiotope_antigens().iter().enumerate() {

@@ -306,6 +306,7 @@ fn random_seeds(seed: u64) -> SeedsFile {
         rng_seed: seed,
         generations: 0,
         knobs: serde_json::json!({}),
+        attempts: Vec::new(),
         sets: (0..5)
             .map(|_| SeedSet {
                 t: rng.random_range(250.0..600.0),

@@ -57,6 +57,7 @@ fn sample() -> SeedsFile {
         rng_seed: 42,
         generations: 17,
         knobs: serde_json::json!({"populations": 5, "size": 10}),
+        attempts: Vec::new(),
         sets: (0..5u32)
             .map(|i| SeedSet {
                 t: 300.0 + 10.5 * f64::from(i),

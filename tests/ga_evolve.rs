@@ -106,6 +106,10 @@ fn seeds_from_evolve_load_in_the_ais() {
             "2",
             "--limits",
             "stl",
+            // a Table 3 rule: one attempt, written whatever it met (the §6.4 rule would
+            // re-run until its target, see `stl_rule_fails_when_no_attempt_meets_the_target`)
+            "--rule",
+            "world1",
             "--plot",
             plot.to_str().unwrap(),
         ],
@@ -126,6 +130,35 @@ fn seeds_from_evolve_load_in_the_ais() {
         AisController::for_system(&cfg, system, Some(&seeds), 1).unwrap();
     }
     assert!(image_size(&plot) > 1000);
+}
+
+#[test]
+fn stl_rule_fails_when_no_attempt_meets_the_target() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // two generations cannot meet ᴸT < 500 and ᴸC < 25 by stopping at g > 30: every attempt
+    // ends at the generation cap, so the command fails naming both and writes no file.
+    let (c, t) = evolve(
+        d,
+        "stl.json",
+        &[
+            "--population",
+            "5",
+            "--max-generations",
+            "1",
+            "--limits",
+            "stl",
+            "--attempts",
+            "2",
+        ],
+    );
+    assert_ne!(c, 0, "{t}");
+    assert!(
+        t.contains("no GA run met the target in 2 attempt(s)"),
+        "{t}"
+    );
+    assert!(t.contains("seed 7 (1 generations, max_generations"), "{t}");
+    assert!(!d.join("stl.json").exists());
 }
 
 #[test]

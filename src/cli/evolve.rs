@@ -5,12 +5,19 @@
 //! epuckd evolve --world world1 --populations 5 --size 10 --seed 42 --out seeds.json
 //! epuckd evolve --world world2 --population 50 --out seeds-w2.json
 //! epuckd evolve --world world1 --limits stl --out config/seeds.json     # §6.4 STL seeding
+//! epuckd seeds show config/seeds.json          # what each antigen starts with, and its P
 //! epuckd evolve ... --resume            # continue from the checkpoint after a kill
 //! ```
 //!
 //! A checkpoint is written after every generation (`--checkpoint`, default
 //! `<out>.checkpoint.json`); `--resume` continues from it and ends with the same seeds as an
 //! uninterrupted run. The result does not depend on `--threads`.
+//!
+//! With the §6.4 rule (`--limits stl`) the GA is re-run with the next derived seed until its
+//! final generation meets ᴸT < 500 and ᴸC < 25, up to `--attempts` runs (10); the seeds file
+//! records every attempt, and if none meets the target no file is written and the command
+//! fails, listing them. `--attempts N` with a Table 3 rule re-runs until a Table 3 criterion
+//! other than `g > 30` is met.
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -24,11 +31,13 @@ use serde::{Deserialize, Serialize};
 use epuckd::antibody::LimitsKind;
 use epuckd::antigen::AntigenScheme;
 use epuckd::ga::checkpoint::Checkpoint;
+use epuckd::ga::checkpoint::write_json_atomic;
 use epuckd::ga::evaluation::{EvalConfig, EvalPath, LtlProblem};
 use epuckd::ga::ltl::Robot;
 use epuckd::ga::plot::write_convergence_png;
-use epuckd::ga::{Ga, GaKnobs, GaParams, GaResult, GenerationRecord, StepOutcome, StoppingRule};
-use epuckd::seeds::{FORMAT, SeedAntibody, SeedSet, SeedsFile};
+use epuckd::ga::seeding::{self, evolve_until_target};
+use epuckd::ga::{Ga, GaError, GaKnobs, GaParams, GenerationRecord, StepOutcome, StoppingRule};
+use epuckd::seeds::GaAttempt;
 
 /// The §6.4 limit sets, as a command-line value.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -97,6 +106,11 @@ pub struct Args {
     /// Worker threads for the evaluations (default: all cores). Results do not depend on it.
     #[arg(long)]
     pub threads: Option<usize>,
+    /// GA runs to try (each with the next derived seed) until one meets its target: the
+    /// §6.4 target with the stl rule (default 10 attempts), a Table 3 criterion other than
+    /// `g > 30` otherwise (default 1 attempt, whose seeds are written whatever it met).
+    #[arg(long)]
+    pub attempts: Option<u32>,
     /// Stop after this many generations whatever the criteria say (smoke tests).
     #[arg(long)]
     pub max_generations: Option<u32>,
@@ -146,59 +160,6 @@ fn default_checkpoint(out: &Path) -> PathBuf {
     let mut s = out.as_os_str().to_owned();
     s.push(".checkpoint.json");
     PathBuf::from(s)
-}
-
-/// Build the seeds file from a finished run (core's schema, `epuckd-seeds/1`).
-pub fn seeds_file(
-    result: &GaResult<Robot>,
-    problem: &LtlProblem,
-    scheme: AntigenScheme,
-) -> SeedsFile {
-    let sets = result
-        .chosen
-        .iter()
-        .map(|e| SeedSet {
-            t: e.task_time,
-            c: e.collisions.round() as u32,
-            antibodies: (0..scheme.count())
-                .map(|j| {
-                    e.genome
-                        .behaviours
-                        .get(j)
-                        .copied()
-                        .flatten()
-                        .map(|b| SeedAntibody {
-                            antigen: j as u8,
-                            antibody: b.antibody,
-                            e: b.e,
-                        })
-                })
-                .collect(),
-        })
-        .collect();
-    let last = result.history.last();
-    SeedsFile {
-        format: FORMAT.to_string(),
-        antigens: scheme,
-        world: problem.world_name().to_string(),
-        limits: problem.limits_kind(),
-        rng_seed: result.params.seed,
-        generations: result.generations,
-        knobs: serde_json::json!({
-            "populations": result.params.populations,
-            "size": result.params.size,
-            "rule": result.params.rule,
-            "stop_reason": result.reason,
-            "max_generations": result.params.max_generations,
-            "ga": result.params.knobs,
-            "eval": problem.config(),
-            "assessed": last.map(|r| serde_json::json!({
-                "T": r.assessed.t, "C": r.assessed.c, "f": r.assessed.f,
-                "Lq": r.quality, "Z_U": r.z_u, "Z_S": r.z_s,
-            })),
-        }),
-        sets,
-    }
 }
 
 fn progress(quiet: bool, generations: u64) -> ProgressBar {
@@ -272,19 +233,30 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
         EvalPath::Direct
     };
     let problem = LtlProblem::new(&args.world, world, eval, limits, knobs).with_path(path);
-    let ga = Ga::new(&problem, params).map_err(|e| anyhow::anyhow!("{e}"))?;
     let cp_path = args
         .checkpoint
         .clone()
         .unwrap_or_else(|| default_checkpoint(&args.out));
-
-    let mut state: Checkpoint<Robot> = if args.resume {
-        let cp = Checkpoint::<Robot>::load(&cp_path).map_err(|e| anyhow::anyhow!("{e}"))?;
-        ga.check_resumable(&cp)
-            .map_err(|e| anyhow::anyhow!("--resume {}: {e}", cp_path.display()))?;
-        cp
+    let attempts_path = {
+        let mut s = cp_path.as_os_str().to_owned();
+        s.push(".attempts.json");
+        PathBuf::from(s)
+    };
+    let require = rule == StoppingRule::Stl || args.attempts.is_some();
+    let max_attempts = args
+        .attempts
+        .unwrap_or(if rule == StoppingRule::Stl { 10 } else { 1 });
+    if max_attempts == 0 {
+        bail!("--attempts 0: need at least one GA run");
+    }
+    // Attempts already made by an interrupted session.
+    let done: Vec<GaAttempt> = if args.resume && attempts_path.exists() {
+        let text = std::fs::read_to_string(&attempts_path)
+            .with_context(|| format!("cannot read {}", attempts_path.display()))?;
+        serde_json::from_str(&text)
+            .map_err(|e| anyhow::anyhow!("{}: {e}", attempts_path.display()))?
     } else {
-        ga.start()
+        Vec::new()
     };
 
     let pool = {
@@ -298,39 +270,89 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
         b.build().context("cannot start the worker threads")?
     };
     let cap = u64::from(args.max_generations.unwrap_or(32).min(32));
-    let bar = progress(args.quiet, cap);
-    bar.set_position(u64::from(state.generation));
-    bar.set_message(format!(
-        "{} {}×{} seed {}{}",
-        args.world,
-        populations,
-        size,
-        args.seed,
-        if args.resume { " (resumed)" } else { "" }
-    ));
-
-    let result = loop {
-        let step = pool
-            .install(|| ga.step(&state))
-            .map_err(|e| anyhow::anyhow!("{e}"))?;
-        match step {
-            StepOutcome::Continue(rec, next) => {
-                next.save(&cp_path).map_err(|e| anyhow::anyhow!("{e}"))?;
-                bar.set_position(u64::from(next.generation));
-                bar.set_message(describe(&rec));
-                state = next;
-                if args.halt_after.is_some_and(|h| state.generation >= h) {
-                    bar.abandon();
-                    return Ok(ExitCode::from(3));
+    let mut halted = false;
+    let mut resume = args.resume;
+    let run_one = |k: u32, seed: u64| -> Result<_, GaError> {
+        let ga = Ga::new(
+            &problem,
+            GaParams {
+                seed,
+                ..params.clone()
+            },
+        )?;
+        let fresh_after_kill = k > 0 && !cp_path.exists();
+        let mut state: Checkpoint<Robot> = if resume && !fresh_after_kill {
+            let cp = Checkpoint::<Robot>::load(&cp_path)?;
+            ga.check_resumable(&cp).map_err(|e| GaError::Checkpoint {
+                path: cp_path.display().to_string(),
+                why: format!("--resume: {e}"),
+            })?;
+            cp
+        } else {
+            ga.start()
+        };
+        let bar = progress(args.quiet, cap);
+        bar.set_position(u64::from(state.generation));
+        bar.set_message(format!(
+            "{} {}×{} seed {}{}{}",
+            args.world,
+            populations,
+            size,
+            seed,
+            if k > 0 {
+                format!(" (attempt {})", k + 1)
+            } else {
+                String::new()
+            },
+            if resume { " (resumed)" } else { "" }
+        ));
+        resume = false;
+        loop {
+            match pool.install(|| ga.step(&state))? {
+                StepOutcome::Continue(rec, next) => {
+                    next.save(&cp_path)?;
+                    bar.set_position(u64::from(next.generation));
+                    bar.set_message(describe(&rec));
+                    state = next;
+                    if args.halt_after.is_some_and(|h| state.generation >= h) {
+                        bar.abandon();
+                        halted = true;
+                        return Err(GaError::Checkpoint {
+                            path: cp_path.display().to_string(),
+                            why: "halted (--halt-after)".into(),
+                        });
+                    }
+                }
+                StepOutcome::Finished(result) => {
+                    bar.finish_and_clear();
+                    return Ok(result);
                 }
             }
-            StepOutcome::Finished(result) => break result,
         }
     };
-    bar.finish_and_clear();
-
-    let seeds = seeds_file(&result, &problem, scheme);
+    let save_attempts = |a: &[GaAttempt]| write_json_atomic(&attempts_path, &a);
+    let evolved = if require {
+        evolve_until_target(args.seed, max_attempts, done, run_one, save_attempts)
+    } else {
+        // One run whose seeds are written whatever it met.
+        let mut run_one = run_one;
+        run_one(0, args.seed).map(|result| seeding::Evolved {
+            attempts: vec![seeding::attempt_of(&result)],
+            result,
+        })
+    };
+    let evolved = match evolved {
+        Ok(e) => e,
+        Err(_) if halted => return Ok(ExitCode::from(3)),
+        Err(e) => return Err(anyhow::anyhow!("{e}")),
+    };
+    let result = &evolved.result;
+    let seeds = seeding::seeds_file(result, &problem, evolved.attempts.clone());
     seeds.save(&args.out).map_err(|e| anyhow::anyhow!("{e}"))?;
+    if attempts_path.exists() {
+        std::fs::remove_file(&attempts_path)
+            .with_context(|| format!("cannot remove {}", attempts_path.display()))?;
+    }
     if args.checkpoint.is_none() && cp_path.exists() {
         std::fs::remove_file(&cp_path)
             .with_context(|| format!("cannot remove checkpoint {}", cp_path.display()))?;
@@ -353,14 +375,19 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
     let last = result.history.last();
     let wall = started.elapsed().as_secs_f64();
     println!("world={}", args.world);
-    println!("populations={populations} size={size} seed={}", args.seed);
-    println!("generations={}", result.generations);
     println!(
-        "stop_reason={}",
-        result
-            .reason
-            .map_or("max_generations".to_string(), |r| format!("{r:?}"))
+        "populations={populations} size={size} seed={} attempts={}",
+        result.params.seed,
+        evolved.attempts.len()
     );
+    for a in &evolved.attempts {
+        println!(
+            "attempt seed={} generations={} stop_reason={} T={:.1} C={:.1} met={}",
+            a.seed, a.generations, a.stop_reason, a.t, a.c, a.met
+        );
+    }
+    println!("generations={}", result.generations);
+    println!("stop_reason={}", seeding::stop_reason_name(result.reason));
     if let Some(r) = last {
         println!(
             "T={:.1} C={:.1} f={:.1} Lq={:.1} Z_U={:.3} Z_S={:.3}",
@@ -374,5 +401,12 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
     println!("wall_s={wall:.2}");
     println!("rtf={:.0}", sim_s / wall.max(1e-9));
     println!("seeds={}", args.out.display());
+    // What the AIS starts with (default [ais]; `epuckd seeds show` takes --config).
+    let ais = epuckd::config::Config::default().ais;
+    let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);
+    let table = seeds
+        .starting_table(&ais.eq4(), &ais.seeding, &mut rng)
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    print!("{table}");
     Ok(ExitCode::SUCCESS)
 }

@@ -2,5 +2,6 @@
 
 pub mod evolve;
 pub mod run;
+pub mod seeds;
 pub mod sim;
 pub mod virtual_robot;

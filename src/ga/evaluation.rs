@@ -326,7 +326,11 @@ impl Problem for LtlProblem {
                     &self.knobs,
                     rng,
                 )
-                .map(|antibody| Behaviour { antibody, e: 0.0 })
+                .map(|antibody| Behaviour {
+                    antibody,
+                    e: 0.0,
+                    e_uncapped: 0.0,
+                })
             })
             .collect();
         Robot { behaviours }

@@ -6,7 +6,7 @@
 //! * After every reading, the behaviour that acted during the last cycle — the one assigned
 //!   to the previous antigen — has its cumulative RL score `E` increased by the LTL score of
 //!   the change previous → current antigen (Table 4, [`crate::rl`]). `E` is capped at
-//!   `knobs.e_cap` (100). If `E` falls below `knobs.e_replace_below` (−14) the behaviour is
+//!   `knobs.e_cap` (100; the uncapped sum is kept beside it for the seeds file). If `E` falls below `knobs.e_replace_below` (−14) the behaviour is
 //!   replaced by a new random one with `E = 0`: the child's genome changes during its own run.
 //! * When the antigen code has not changed for `knobs.stale_antigen_s` (60 s) of simulated
 //!   time, the current antigen's behaviour is replaced (`E = 0`) and the timer restarts.
@@ -37,9 +37,14 @@ pub const CONTROL_PERIOD_S: f64 = 0.192;
 pub struct Behaviour {
     /// The behaviour (antibody).
     pub antibody: Antibody,
-    /// Cumulative LTL RL score `E` (0 at the start of each run).
+    /// Cumulative LTL RL score `E` (0 at the start of each run), capped at `knobs.e_cap`;
+    /// the replacement rule (`E < −14`) reads it.
     #[serde(rename = "E")]
     pub e: f64,
+    /// The same score without the cap: the paper's cumulative E (§4.2), which the seeds
+    /// file stores by default (`knobs.stored_e`).
+    #[serde(rename = "E_uncapped", default)]
+    pub e_uncapped: f64,
 }
 
 /// One robot's genome: `B_i·`, one optional behaviour per antigen.
@@ -122,6 +127,7 @@ impl LtlController {
             .resize(cfg.perception.antigens.count(), None);
         for b in robot.behaviours.iter_mut().flatten() {
             b.e = 0.0;
+            b.e_uncapped = 0.0;
         }
         LtlController {
             perception: Perception::new(cfg.perception.clone()),
@@ -166,6 +172,7 @@ impl LtlController {
         Behaviour {
             antibody: Antibody::random(&self.limits, &mut self.rng),
             e: 0.0,
+            e_uncapped: 0.0,
         }
     }
 }
@@ -208,6 +215,7 @@ impl Controller for LtlController {
             let mut replace = false;
             if let Some(Some(b)) = self.robot.behaviours.get_mut(j) {
                 b.e += s;
+                b.e_uncapped += s;
                 if let Some(cap) = self.e_cap {
                     b.e = b.e.min(cap);
                 }
@@ -375,6 +383,7 @@ mod tests {
             c.step(&target(false));
         }
         assert_eq!(c.robot().behaviours[5].unwrap().e, 25.0);
+        assert_eq!(c.robot().behaviours[5].unwrap().e_uncapped, 50.0);
         let robot = c.into_robot();
         let c2 = ctl(&robot, &knobs);
         assert!(c2.robot().behaviours.iter().flatten().all(|b| b.e == 0.0));

@@ -11,6 +11,8 @@
 //! * [`ltl`] — the LTL evaluation controller with the behaviour array row `B_i·` (§4.2);
 //! * [`through_link`] — the same evaluation over the wire protocol and the virtual robot;
 //! * [`plot`] — the convergence PNG;
+//! * [`seeding`] — the seeds file of a finished run, and the §6.4 re-runs until the target
+//!   is met;
 //! * [`engine`] — the generation loop over one or five autonomous populations, with
 //!   evaluations in parallel (rayon) and every random stream derived from
 //!   (run seed, generation, population, individual), so results do not depend on the thread
@@ -27,6 +29,7 @@ pub mod fitness;
 pub mod ltl;
 pub mod operators;
 pub mod plot;
+pub mod seeding;
 pub mod selection;
 pub mod stopping;
 pub mod through_link;
@@ -75,6 +78,16 @@ pub enum GaError {
         /// What went wrong.
         why: String,
     },
+    /// No attempt met the target (§6.4).
+    #[error(
+        "no GA run met the target in {attempts} attempt(s): {summary}; raise --attempts or check the knobs"
+    )]
+    TargetNotMet {
+        /// Runs made.
+        attempts: usize,
+        /// One line per attempt.
+        summary: String,
+    },
     /// An evaluation run failed.
     #[error(
         "evaluation of generation {generation}, population {population}, individual {individual}: {why}"
@@ -89,6 +102,19 @@ pub enum GaError {
         /// What went wrong.
         why: String,
     },
+}
+
+/// Which cumulative RL score of a behaviour the seeds file stores (`E_ij` of eq 4).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StoredE {
+    /// The score summed over the robot's final run without the cap: the paper's E (§4.2,
+    /// which mentions no cap). With the cap at 100 a third of the final E sat at 100 and the
+    /// ranking within an antigen came from the sets' fitness alone.
+    #[default]
+    Uncapped,
+    /// The capped score the replacement rule reads (algorithm-notes §5.4 item 4).
+    Capped,
 }
 
 /// The GA's knobs: the paper's constants (§4.2–4.4, §6.1) and the \[PROPOSED\] defaults of
@@ -116,8 +142,12 @@ pub struct GaKnobs {
     /// Replace the current antigen's behaviour when the antigen has not changed for this
     /// long, in simulated s (§4.2: 60).
     pub stale_antigen_s: f64,
-    /// Upper cap on E (algorithm-notes §5.4 item 4: 100); `None` for no cap.
+    /// Upper cap on E (algorithm-notes §5.4 item 4: 100); `None` for no cap. It shapes the
+    /// replacement rule (a capped behaviour is replaced after 114 points of losses).
     pub e_cap: Option<f64>,
+    /// Which E the seeds file stores for eq 4: the uncapped cumulative score of the final
+    /// run (the paper's E, default) or the capped one (algorithm-notes §5.4 item 4).
+    pub stored_e: StoredE,
     /// How the `|Δf|` tolerances of Table 3 are read (algorithm-notes §5.6: relative).
     pub tolerance: Tolerance,
     /// Copy the fittest robot of each population unchanged into the next generation
@@ -145,6 +175,7 @@ impl Default for GaKnobs {
             e_replace_below: -14.0,
             stale_antigen_s: 60.0,
             e_cap: Some(100.0),
+            stored_e: StoredE::Uncapped,
             tolerance: Tolerance::Relative,
             elitism: false,
             assessed: 5,

@@ -61,6 +61,7 @@ pub fn plausible_seeds(rng_seed: u64) -> SeedsFile {
         rng_seed,
         generations: 0,
         knobs: serde_json::json!({ "source": "tests/daemon_support plausible_seeds" }),
+        attempts: Vec::new(),
         sets,
     }
 }

@@ -17,12 +17,12 @@ use epuckd::antigen::AntigenScheme;
 use epuckd::config::Config;
 use epuckd::ga::evaluation::{EvalConfig, LtlProblem};
 use epuckd::ga::ltl::Robot;
+use epuckd::ga::seeding::{self, evolve_until_target};
 use epuckd::ga::{Ga, GaKnobs, GaParams, GaResult, Problem, RunOutcome, StoppingRule};
-use epuckd::seeds::{FORMAT, SeedAntibody, SeedSet, SeedsFile};
 use indicatif::{ProgressBar, ProgressStyle};
 use rand_chacha::ChaCha8Rng;
 
-use crate::plan::{Experiment, TrialSpec, seeds_ga_seed};
+use crate::plan::{Experiment, TrialSpec, seeds_ga_seed, seeds_key};
 use crate::record::{HistoryRow, LtlRow};
 use crate::run::{RunConfig, SeedsSource};
 
@@ -123,96 +123,106 @@ pub fn run_ga(
     ))
 }
 
-/// The seeds file of a finished GA run (the core's `epuckd-seeds/1` schema; the same content
-/// as `epuckd evolve` writes).
-pub fn seeds_file(
-    result: &GaResult<Robot>,
+/// Fresh evaluation runs of each chosen robot after a Table 6 GA run, for `lq_rerun`.
+pub const RERUNS: u32 = 3;
+
+/// ᴸq of the chosen robots re-evaluated `RERUNS` times each with seeds derived from `seed`:
+/// the mean T (with the failure penalty) and C over all re-runs, then `(T + 8C)/2`.
+pub fn rerun_quality(
     problem: &LtlProblem,
-    scheme: AntigenScheme,
-) -> SeedsFile {
-    let sets = result
-        .chosen
-        .iter()
-        .map(|e| SeedSet {
-            t: e.task_time,
-            c: e.outcome.collisions,
-            antibodies: (0..scheme.count())
-                .map(|j| {
-                    e.genome
-                        .behaviours
-                        .get(j)
-                        .copied()
-                        .flatten()
-                        .map(|b| SeedAntibody {
-                            antigen: j as u8,
-                            antibody: b.antibody,
-                            e: b.e,
-                        })
-                })
-                .collect(),
-        })
-        .collect();
-    let last = result.history.last();
-    SeedsFile {
-        format: FORMAT.to_string(),
-        antigens: scheme,
-        world: problem.world_name().to_string(),
-        limits: problem.limits_kind(),
-        rng_seed: result.params.seed,
-        generations: result.generations,
-        knobs: serde_json::json!({
-            "populations": result.params.populations,
-            "size": result.params.size,
-            "rule": result.params.rule,
-            "stop_reason": result.reason,
-            "ga": result.params.knobs,
-            "eval": problem.config(),
-            "assessed": last.map(|r| serde_json::json!({
-                "T": r.assessed.t, "C": r.assessed.c, "f": r.assessed.f,
-                "Lq": r.quality, "Z_U": r.z_u, "Z_S": r.z_s,
-            })),
-        }),
-        sets,
+    result: &GaResult<Robot>,
+    seed: u64,
+) -> anyhow::Result<f64> {
+    use rand::SeedableRng;
+    let knobs = &result.params.knobs;
+    let (mut t, mut c, mut n) = (0.0, 0.0, 0.0);
+    for (i, e) in result.chosen.iter().enumerate() {
+        for r in 0..RERUNS {
+            let rng = ChaCha8Rng::seed_from_u64(epuckd::ga::derive_seed(
+                seed,
+                &[0x2E2E, i as u64, u64::from(r)],
+            ));
+            let (_, out) = problem
+                .evaluate(&e.genome, rng)
+                .map_err(|why| anyhow::anyhow!("re-run of chosen robot {i}: {why}"))?;
+            t += out.task_time(knobs);
+            c += f64::from(out.collisions);
+            n += 1.0;
+        }
     }
+    Ok(epuckd::ga::fitness::solution_quality(t / n, c / n))
 }
 
+/// GA runs tried for each seeds file before giving up (§6.4: the GA is re-run until its final
+/// generation meets ᴸT < 500 and ᴸC < 25).
+pub const SEEDS_ATTEMPTS: u32 = 10;
+
 /// Evolve the seeds of the seeded STL systems (§6.4): World 1, 5 × 10, reduced limits,
-/// simplified stopping criterion; `scheme` 8 or 9 antigens (§6.6). The GA seed is derived
-/// from (base seed, experiment), so every shard evolves the same seeds. The file is saved as
-/// `<out>/seeds-<experiment>.json`.
+/// simplified stopping criterion, re-run with the next derived seed until the target is met
+/// (up to `attempts` runs; an error naming every attempt otherwise); `scheme` 8 or 9 antigens
+/// (§6.6). The first GA seed is derived from (base seed, experiment, file), so every shard
+/// evolves the same seeds. The file is saved as `<out>/seeds-<key>.json`
+/// ([`crate::plan::seeds_key`]: `stl`, `stl-2`, …).
 pub fn evolve_stl_seeds(
     _config: &Config,
     base_seed: u64,
     e: Experiment,
+    file_index: u8,
     scheme: AntigenScheme,
     out: &Path,
+    attempts: u32,
 ) -> anyhow::Result<SeedsSource> {
     let mut eval = EvalConfig::default();
     eval.ltl.perception.antigens = scheme;
-    let seed = seeds_ga_seed(base_seed, e);
+    let base = seeds_ga_seed(base_seed, e, file_index);
     let params = GaParams {
         populations: 5,
         size: 10,
-        seed,
+        seed: base,
         rule: StoppingRule::Stl,
         knobs: GaKnobs::default(),
         max_generations: None,
     };
-    let (run, problem) = run_ga("world1", eval, LimitsKind::Stl, params)?;
-    let file = seeds_file(&run.result, problem.inner(), scheme);
+    let world = World::builtin("world1").context("world world1")?;
+    let problem = LtlProblem::new("world1", world, eval, LimitsKind::Stl, params.knobs.clone());
+    let start = Instant::now();
+    let evolved = evolve_until_target(
+        base,
+        attempts,
+        Vec::new(),
+        |_, seed| {
+            let ga = Ga::new(
+                &problem,
+                GaParams {
+                    seed,
+                    ..params.clone()
+                },
+            )?;
+            ga.run(ga.start(), |_, _| Ok(()))
+        },
+        |_| Ok(()),
+    )
+    .map_err(|err| {
+        anyhow::anyhow!(
+            "{} seeds (GA world1 5x10 --limits stl): {err}",
+            seeds_key(e, file_index)
+        )
+    })?;
+    let wall = start.elapsed().as_secs_f64();
+    let n = evolved.attempts.len();
+    let file = seeding::seeds_file(&evolved.result, &problem, evolved.attempts);
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
-    let path = out.join(crate::run::seeds_file_name(e.name()));
+    let path = out.join(crate::run::seeds_file_name(&seeds_key(e, file_index)));
     file.save(&path).map_err(|e| anyhow::anyhow!("{e}"))?;
     Ok(SeedsSource {
-        file,
         origin: format!(
-            "evolved by `experiments run` (GA world1 5x10 --limits stl, {} generations, {:.1} s wall), saved as {}",
-            run.result.generations,
-            run.tau_wall_s,
+            "evolved by `experiments run` (GA world1 5x10 --limits stl, {n} attempt(s), the last {} generations, {wall:.1} s wall), saved as {}",
+            file.generations,
             path.file_name()
                 .map(|s| s.to_string_lossy().into_owned())
                 .unwrap_or_default()
         ),
+        file,
     })
 }
 
@@ -264,7 +274,8 @@ pub fn run_ltl_trials(
             knobs: GaKnobs::default(),
             max_generations: None,
         };
-        let (run, _) = run_ga(world, EvalConfig::default(), LimitsKind::Table2, params)?;
+        let (run, problem) = run_ga(world, EvalConfig::default(), LimitsKind::Table2, params)?;
+        let lq_rerun = rerun_quality(problem.inner(), &run.result, seed)?;
         let last = run
             .result
             .history
@@ -282,6 +293,8 @@ pub fn run_ltl_trials(
             lq: last.quality,
             z_u: last.z_u,
             z_s: last.z_s,
+            stop_reason: seeding::stop_reason_name(run.result.reason),
+            lq_rerun,
         });
         for h in &run.result.history {
             history.push(HistoryRow {

@@ -232,6 +232,9 @@ pub enum TrialSpec {
         world: &'static str,
         /// Trial index (0-based).
         trial: u32,
+        /// Which of the experiment's seeds files the seeded systems use (0-based; 0 for the
+        /// unseeded systems and HDC).
+        file: u8,
     },
 }
 
@@ -246,6 +249,9 @@ pub struct PlanParams {
     pub trials: u32,
     /// LTL repeats per scheme and world (paper: 10).
     pub repeats: u32,
+    /// Independent seeds files per STL experiment; the seeded systems run the full trial
+    /// count on each (so no verdict rests on one GA run).
+    pub seed_files: u8,
 }
 
 /// The (system, set) rows of an STL experiment: Table 8's seven for eight antigens; for nine
@@ -292,15 +298,23 @@ pub fn full_plan(p: &PlanParams) -> Vec<TrialSpec> {
             }
             Experiment::Stl | Experiment::Nine => {
                 for (system, set) in stl_rows(e) {
-                    for world in STL_WORLDS {
-                        for trial in 0..p.trials {
-                            out.push(TrialSpec::Stl {
-                                experiment: e,
-                                system,
-                                set,
-                                world,
-                                trial,
-                            });
+                    let files = if matches!(system, SystemId::Sie | SystemId::Srl) {
+                        p.seed_files.max(1)
+                    } else {
+                        1
+                    };
+                    for file in 0..files {
+                        for world in STL_WORLDS {
+                            for trial in 0..p.trials {
+                                out.push(TrialSpec::Stl {
+                                    experiment: e,
+                                    system,
+                                    set,
+                                    world,
+                                    trial,
+                                    file,
+                                });
+                            }
                         }
                     }
                 }
@@ -423,17 +437,22 @@ impl TrialSpec {
                 set,
                 world,
                 trial,
-            } => derive_seed(
-                base,
-                &[
+                file,
+            } => {
+                let mut path = vec![
                     stream::CONTROLLER,
                     experiment.id(),
                     system.id(),
                     set.id(),
                     name_id(world),
                     u64::from(*trial),
-                ],
-            ),
+                ];
+                // File 0 keeps the seeds of the single-file plan.
+                if *file > 0 {
+                    path.push(u64::from(*file));
+                }
+                derive_seed(base, &path)
+            }
         }
     }
 
@@ -456,9 +475,34 @@ pub fn random_set_seed(base: u64, experiment: Experiment, set: SetId) -> u64 {
     derive_seed(base, &[stream::RANDOM_SET, experiment.id(), set.id()])
 }
 
-/// Seed of the GA run that evolves the STL seeds (§6.4) for `experiment`.
-pub fn seeds_ga_seed(base: u64, experiment: Experiment) -> u64 {
-    derive_seed(base, &[stream::SEEDS, experiment.id()])
+/// Seed of the (first attempt of the) GA run that evolves seeds file `file` (0-based) of
+/// `experiment` (§6.4); file 0 keeps the seed of the single-file plan.
+pub fn seeds_ga_seed(base: u64, experiment: Experiment, file: u8) -> u64 {
+    if file == 0 {
+        derive_seed(base, &[stream::SEEDS, experiment.id()])
+    } else {
+        derive_seed(base, &[stream::SEEDS, experiment.id(), u64::from(file)])
+    }
+}
+
+/// The key of seeds file `file` of `experiment` in `meta.json` and the data set: `stl`,
+/// `stl-2`, …, `nine`, `nine-2`, … (its file is `seeds-<key>.json`).
+pub fn seeds_key(experiment: Experiment, file: u8) -> String {
+    if file == 0 {
+        experiment.name().to_string()
+    } else {
+        format!("{}-{}", experiment.name(), u32::from(file) + 1)
+    }
+}
+
+/// The inverse of [`seeds_key`].
+pub fn parse_seeds_key(key: &str) -> Option<(Experiment, u8)> {
+    let (name, file) = match key.split_once('-') {
+        Some((n, k)) => (n, k.parse::<u8>().ok()?.checked_sub(1)?),
+        None => (key, 0),
+    };
+    let e: Experiment = name.parse().ok()?;
+    (e != Experiment::Ltl && (file > 0 || !key.contains('-'))).then_some((e, file))
 }
 
 #[cfg(test)]
@@ -471,6 +515,7 @@ mod tests {
             experiments: Experiment::ALL.to_vec(),
             trials: 30,
             repeats: 10,
+            seed_files: 5,
         }
     }
 
@@ -479,8 +524,9 @@ mod tests {
         let plan = full_plan(&params());
         let count = |e| plan.iter().filter(|t| t.experiment() == e).count();
         assert_eq!(count(Experiment::Ltl), 2 * 6 * 10);
-        assert_eq!(count(Experiment::Stl), 7 * 3 * 30);
-        assert_eq!(count(Experiment::Nine), 4 * 3 * 30);
+        // SIE and SRL on each of the 5 seeds files.
+        assert_eq!(count(Experiment::Stl), (2 * 5 + 5) * 3 * 30);
+        assert_eq!(count(Experiment::Nine), (2 * 5 + 2) * 3 * 30);
     }
 
     #[test]
@@ -513,6 +559,7 @@ mod tests {
             set: SetId::None,
             world: "pen",
             trial: 3,
+            file: 0,
         };
         let b = TrialSpec::Stl {
             experiment: Experiment::Nine,
@@ -520,9 +567,35 @@ mod tests {
             set: SetId::R1,
             world: "pen",
             trial: 3,
+            file: 0,
         };
         assert_eq!(a.layout_seed(7), b.layout_seed(7));
         assert_ne!(a.seed(7), b.seed(7));
+        // Other seeds files: same layouts, other controller seeds.
+        let c = TrialSpec::Stl {
+            experiment: Experiment::Stl,
+            system: SystemId::Sie,
+            set: SetId::None,
+            world: "pen",
+            trial: 3,
+            file: 2,
+        };
+        assert_eq!(a.layout_seed(7), c.layout_seed(7));
+        assert_ne!(a.seed(7), c.seed(7));
+        assert_ne!(
+            seeds_ga_seed(7, Experiment::Stl, 0),
+            seeds_ga_seed(7, Experiment::Stl, 1)
+        );
+        for (e, k) in [
+            (Experiment::Stl, 0),
+            (Experiment::Nine, 4),
+            (Experiment::Stl, 1),
+        ] {
+            assert_eq!(parse_seeds_key(&seeds_key(e, k)), Some((e, k)));
+        }
+        assert_eq!(seeds_key(Experiment::Nine, 1), "nine-2");
+        assert_eq!(parse_seeds_key("stl-1"), None);
+        assert_eq!(parse_seeds_key("ltl"), None);
     }
 
     #[test]

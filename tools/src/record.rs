@@ -105,6 +105,9 @@ pub struct StlRow {
     pub cycles: u64,
     /// Idiotypic difference rate (α ≠ β share); 0 for HDC and RL-only systems.
     pub difference_rate: f64,
+    /// Which seeds file the seeded systems used (0-based; 0 otherwise). CSV column
+    /// `seeds_file`: 1, 2, … for SIE and SRL, `-` for the others.
+    pub file: u8,
 }
 
 impl StlRow {
@@ -116,6 +119,7 @@ impl StlRow {
             set: self.set,
             world: self.world,
             trial: self.trial,
+            file: self.file,
         }
     }
 
@@ -171,6 +175,7 @@ impl CsvRow for StlRow {
         "q",
         "fail_collisions",
         "fail_time",
+        "seeds_file",
     ];
 
     fn to_fields(&self) -> Vec<String> {
@@ -195,6 +200,11 @@ impl CsvRow for StlRow {
             self.q(&caps).to_string(),
             u8::from(self.fail_collisions(&caps)).to_string(),
             u8::from(self.fail_time(&caps)).to_string(),
+            if matches!(self.system, SystemId::Sie | SystemId::Srl) {
+                (u32::from(self.file) + 1).to_string()
+            } else {
+                "-".into()
+            },
         ]
     }
 
@@ -225,6 +235,14 @@ impl CsvRow for StlRow {
             contacts: parse(h[11], f[11])?,
             cycles: parse(h[12], f[12])?,
             difference_rate: parse(h[13], f[13])?,
+            file: match f[19] {
+                "-" => 0,
+                v => v
+                    .parse::<u8>()
+                    .ok()
+                    .and_then(|k| k.checked_sub(1))
+                    .ok_or_else(|| format!("field {}: expected 1, 2, … or -, got {v:?}", h[19]))?,
+            },
         };
         // The derived columns are for people and other tools; check they agree.
         let caps = Caps::default();
@@ -274,6 +292,13 @@ pub struct LtlRow {
     pub z_u: f64,
     /// Speed diversity Z_S (eq 13), fraction.
     pub z_s: f64,
+    /// The criterion that stopped the GA (`converged`, `good_enough`, `stalled`,
+    /// `generation_limit`, …).
+    pub stop_reason: String,
+    /// ᴸq of the same chosen robots re-evaluated [`crate::ltl::RERUNS`] times each with fresh
+    /// seeds (mean T and C over the re-runs): ᴸq without the luck of the run that selected
+    /// them.
+    pub lq_rerun: f64,
 }
 
 impl CsvRow for LtlRow {
@@ -289,6 +314,8 @@ impl CsvRow for LtlRow {
         "lq",
         "z_u",
         "z_s",
+        "stop_reason",
+        "lq_rerun",
     ];
 
     fn to_fields(&self) -> Vec<String> {
@@ -304,6 +331,8 @@ impl CsvRow for LtlRow {
             self.lq.to_string(),
             self.z_u.to_string(),
             self.z_s.to_string(),
+            self.stop_reason.clone(),
+            self.lq_rerun.to_string(),
         ]
     }
 
@@ -321,6 +350,8 @@ impl CsvRow for LtlRow {
             lq: parse(h[8], f[8])?,
             z_u: parse(h[9], f[9])?,
             z_s: parse(h[10], f[10])?,
+            stop_reason: f[11].to_string(),
+            lq_rerun: parse(h[12], f[12])?,
         })
     }
 
@@ -490,6 +521,7 @@ mod tests {
             contacts: 3,
             cycles: 77,
             difference_rate: 0.2,
+            file: 0,
         }
     }
 

@@ -35,6 +35,13 @@ pub struct Meta {
     /// `--seeds FILE`, `--stop-at-collision-cap`), as given.
     #[serde(default)]
     pub options: Vec<String>,
+    /// Seeds files per STL experiment (`--seed-files`; 1 in data sets made before).
+    #[serde(default = "one_file")]
+    pub seed_files: u8,
+}
+
+fn one_file() -> u8 {
+    1
 }
 
 impl Meta {
@@ -51,8 +58,8 @@ impl Meta {
             opts.push_str(o);
         }
         format!(
-            "cargo run --release -p epuck-tools --bin experiments -- run{only} --trials {} --repeats {} --seed {}{opts} --out DIR",
-            self.trials, self.repeats, self.base_seed
+            "cargo run --release -p epuck-tools --bin experiments -- run{only} --trials {} --repeats {} --seed {} --seed-files {}{opts} --out DIR",
+            self.trials, self.repeats, self.base_seed, self.seed_files
         )
     }
 }
@@ -394,6 +401,9 @@ pub fn render(ds: &Dataset) -> String {
                     n.stop_reason, n.generations, n.t, n.c
                 );
             }
+            if let Some(f) = ds.seeds_files.get(k) {
+                seeds_start(&mut out, f);
+            }
         }
         let _ = writeln!(out);
     }
@@ -433,8 +443,174 @@ pub fn render(ds: &Dataset) -> String {
         stl_section(&mut out, ds, Experiment::Nine);
         nine_vs_eight(&mut out, ds);
     }
+    seed_files_section(&mut out, ds);
     differences(&mut out, ds);
     out
+}
+
+fn seeded(r: &StlRow) -> bool {
+    matches!(r.system, SystemId::Sie | SystemId::Srl)
+}
+
+/// The data set with the seeded systems' trials on seeds file `k` only (the other systems'
+/// trials unchanged).
+fn only_file(ds: &Dataset, k: u8) -> Dataset {
+    let mut d = ds.clone();
+    d.stl.retain(|r| !seeded(r) || r.file == k);
+    d.seeds_files
+        .retain(|key, _| crate::plan::parse_seeds_key(key).is_some_and(|(_, f)| f == k));
+    d
+}
+
+/// Per seeds file: the seeded systems' Tables 8 and 10 cells (mean ˢT / ˢC / ˢq, failures) on
+/// each file, and H2 / H4 decided on each file alone; the tables and verdicts above pool
+/// every file.
+fn seed_files_section(out: &mut String, ds: &Dataset) {
+    let files = ds
+        .stl
+        .iter()
+        .filter(|r| seeded(r))
+        .map(|r| r.file)
+        .max()
+        .map_or(0, |k| k + 1);
+    if files < 2 {
+        return;
+    }
+    let caps = Caps::default();
+    let _ = writeln!(
+        out,
+        "## Per seeds file ({files} independent GA runs per experiment)
+
+         SIE and SRL ran every trial on each of the {files} seeds files of an experiment (each          evolved by its own §6.4 GA, re-run until ᴸT < 500 and ᴸC < 25); the unseeded systems          and HDC ran once. The tables and verdicts above pool the files (the seeded cells hold          {files} × the trials); here each file on its own. Cell: mean ˢT s / ˢC / ˢq, and          failures (of the cell's trials).\n"
+    );
+    for e in [Experiment::Stl, Experiment::Nine] {
+        if !ds.stl.iter().any(|r| r.experiment == e && seeded(r)) {
+            continue;
+        }
+        let _ = writeln!(
+            out,
+            "### {} antigens\n\n| file | GA seed (attempts) | system | {} |\n|---|---|---|{}",
+            if e == Experiment::Nine {
+                "Nine"
+            } else {
+                "Eight"
+            },
+            STL_WORLDS.join(" | "),
+            "---|".repeat(STL_WORLDS.len())
+        );
+        for k in 0..files {
+            let key = crate::plan::seeds_key(e, k);
+            let ga = ds.seeds_files.get(&key).map_or("–".to_string(), |f| {
+                format!("{} ({})", f.rng_seed, f.attempts.len().max(1))
+            });
+            for sys in [SystemId::Sie, SystemId::Srl] {
+                let mut cells = Vec::new();
+                for w in STL_WORLDS {
+                    let rows: Vec<&StlRow> = cell_rows(&ds.stl, e, sys, SetId::None, w)
+                        .into_iter()
+                        .filter(|r| r.file == k)
+                        .collect();
+                    if rows.is_empty() {
+                        cells.push("–".to_string());
+                        continue;
+                    }
+                    let n = rows.len() as f64;
+                    let t = rows.iter().map(|r| r.t_capped(&caps)).sum::<f64>() / n;
+                    let c = rows
+                        .iter()
+                        .map(|r| f64::from(r.c_capped(&caps)))
+                        .sum::<f64>()
+                        / n;
+                    let q = rows.iter().map(|r| r.q(&caps)).sum::<f64>() / n;
+                    let f = rows.iter().filter(|r| r.failed(&caps)).count();
+                    cells.push(format!("{t:.0} / {c:.1} / {q:.0}, {f}"));
+                }
+                let _ = writeln!(
+                    out,
+                    "| {} | {ga} | {} | {} |",
+                    k + 1,
+                    sys.label(),
+                    cells.join(" | ")
+                );
+            }
+        }
+        let _ = writeln!(out);
+    }
+    let _ = writeln!(
+        out,
+        "Verdicts per seeds file (H4 pairs eight-antigen file k with nine-antigen file k):\n\n| file | H2 | H4 |\n|---|---|---|"
+    );
+    let pick = |v: &[(&'static str, &'static str, Verdict, String)], h: &str| {
+        v.iter()
+            .find(|x| x.0 == h)
+            .map_or("–".to_string(), |x| x.2.label().to_string())
+    };
+    let mut tally: BTreeMap<&str, Vec<String>> = BTreeMap::new();
+    for k in 0..files {
+        let v = verdicts(&only_file(ds, k));
+        let (h2, h4) = (pick(&v, "H2"), pick(&v, "H4"));
+        tally.entry("H2").or_default().push(h2.clone());
+        tally.entry("H4").or_default().push(h4.clone());
+        let _ = writeln!(out, "| {} | {h2} | {h4} |", k + 1);
+    }
+    let all = verdicts(ds);
+    let _ = writeln!(
+        out,
+        "| all files pooled | {} | {} |\n",
+        pick(&all, "H2"),
+        pick(&all, "H4")
+    );
+    for (h, list) in &tally {
+        let mut counts: BTreeMap<&str, usize> = BTreeMap::new();
+        for x in list {
+            *counts.entry(x.as_str()).or_default() += 1;
+        }
+        let summary: Vec<String> = counts.iter().map(|(k, n)| format!("{k} on {n}")).collect();
+        let _ = writeln!(out, "* {h} over the {files} files: {}.", summary.join(", "));
+    }
+    let _ = writeln!(out);
+}
+
+/// The GA attempts recorded in a seeds file and, per antigen, the antibody the seeded
+/// systems start with and its P (eqs 3, 4 with the default `[ais]` / `[ais.seeding]`).
+pub fn seeds_start(out: &mut String, f: &epuckd::seeds::SeedsFile) {
+    use rand::SeedableRng;
+    if !f.attempts.is_empty() {
+        let list: Vec<String> = f
+            .attempts
+            .iter()
+            .map(|a| {
+                format!(
+                    "seed {} → {} generations, `{}`, ᴸT = {:.0} s, ᴸC = {:.1}{}",
+                    a.seed,
+                    a.generations,
+                    a.stop_reason,
+                    a.t,
+                    a.c,
+                    if a.met { " (met)" } else { "" }
+                )
+            })
+            .collect();
+        let _ = writeln!(
+            out,
+            "  — GA attempts ({}): {}.",
+            f.attempts.len(),
+            list.join("; ")
+        );
+    }
+    let ais = epuckd::config::Config::default().ais;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+    if let Ok(t) = f.starting_table(&ais.eq4(), &ais.seeding, &mut rng) {
+        let _ = writeln!(
+            out,
+            "\n  What each antigen starts with (`epuckd seeds show`; a \"random\" row differs \
+             from trial to trial):\n"
+        );
+        for line in t.lines() {
+            let _ = writeln!(out, "  {line}");
+        }
+        let _ = writeln!(out);
+    }
 }
 
 fn ltl_values(ds: &Dataset, world: &str, scheme: Scheme, f: fn(&LtlRow) -> f64) -> Vec<f64> {
@@ -540,6 +716,7 @@ fn ltl_section(out: &mut String, ds: &Dataset) {
             let _ = writeln!(out, "| {single} | {multi} | {} |", cells.join(" | "));
         }
         let _ = writeln!(out);
+        ltl_diagnostics(out, ds, world);
         let _ = writeln!(
             out,
             "![GA convergence, {world}](ga_convergence_{world}.png)\n\n*Figure: best (solid) and \
@@ -548,6 +725,122 @@ fn ltl_section(out: &mut String, ds: &Dataset) {
              better.*\n"
         );
     }
+}
+
+/// `reason n, …` over the runs of single (or five) population schemes.
+fn reason_counts(rows: &[&LtlRow], single: bool) -> String {
+    let mut m: BTreeMap<&str, usize> = BTreeMap::new();
+    for r in rows
+        .iter()
+        .filter(|r| (r.scheme.populations == 1) == single)
+    {
+        *m.entry(r.stop_reason.as_str()).or_default() += 1;
+    }
+    let v: Vec<String> = m.iter().map(|(k, n)| format!("{k} {n}")).collect();
+    v.join(", ")
+}
+
+/// Why Tables 6 and 7 come out as they do in `world`: how each scheme's GA stopped, and ᴸq
+/// of the chosen robots re-run on fresh seeds beside the ᴸq that selected them; then a
+/// paragraph per Table 7 direction that differs from the paper, with those numbers.
+fn ltl_diagnostics(out: &mut String, ds: &Dataset, world: &str) {
+    let rows: Vec<&LtlRow> = ds.ltl.iter().filter(|r| r.world == world).collect();
+    if rows.is_empty() || rows.iter().all(|r| r.stop_reason.is_empty()) {
+        return;
+    }
+    let _ = writeln!(
+        out,
+        "#### Why, {world}: stop reasons and ᴸq on fresh runs\n\nᴸq (assessed) is the one the GA \
+         stopped on: the mean of the five fittest of a single population, or of the single \
+         fittest of each of the five populations (§4.2, Table 3), each from one evaluation run. \
+         ᴸq (re-run) evaluates the same chosen robots {} more times each on fresh seeds.\n\n\
+         | Scheme | stop reasons | generations | ᴸq assessed | ᴸq re-run | re-run / assessed |\n\
+         |---|---|---|---|---|---|",
+        crate::ltl::RERUNS
+    );
+    let mut by: BTreeMap<bool, (Vec<f64>, Vec<f64>, Vec<f64>)> = BTreeMap::new();
+    for scheme in Scheme::TABLE6 {
+        let sr: Vec<&&LtlRow> = rows.iter().filter(|r| r.scheme == scheme).collect();
+        if sr.is_empty() {
+            continue;
+        }
+        let mut reasons: BTreeMap<&str, usize> = BTreeMap::new();
+        for r in &sr {
+            *reasons.entry(r.stop_reason.as_str()).or_default() += 1;
+        }
+        let reasons: Vec<String> = reasons.iter().map(|(k, n)| format!("{k} {n}")).collect();
+        let a: Vec<f64> = sr.iter().map(|r| r.lq).collect();
+        let b: Vec<f64> = sr.iter().map(|r| r.lq_rerun).collect();
+        let g: Vec<f64> = sr.iter().map(|r| f64::from(r.generations)).collect();
+        let e = by.entry(scheme.populations == 1).or_default();
+        e.0.extend(&a);
+        e.1.extend(&b);
+        e.2.extend(&g);
+        let _ = writeln!(
+            out,
+            "| {} | {} | {:.1} | {:.0} | {:.0} | {:.2} |",
+            scheme.label(),
+            reasons.join(", "),
+            mean(&g),
+            mean(&a),
+            mean(&b),
+            mean(&b) / mean(&a)
+        );
+    }
+    let _ = writeln!(out);
+    let (Some(single), Some(five)) = (by.get(&true), by.get(&false)) else {
+        return;
+    };
+    let w2 = world == "world2";
+    let paper_of = |single: bool| {
+        let v: Vec<f64> = paper::TABLE6
+            .iter()
+            .filter(|(label, _, _)| label.contains('x') != single)
+            .map(|(_, a, b)| if w2 { b.lq } else { a.lq })
+            .collect();
+        mean(&v)
+    };
+    let (paper_single, paper_five) = (paper_of(true), paper_of(false));
+    let _ = writeln!(
+        out,
+        "* **Generations.** Single populations stop after {:.1} generations on average ({}), \
+         five populations after {:.1} ({}). A single population's assessed robots are its five \
+         best out of 25–50 single noisy runs, so their mean ᴸT and ᴸC meet a Table 3 criterion \
+         within a few generations; the five populations' are one best per population of 5–10, \
+         a smaller pick, so they need more generations to meet the same thresholds.",
+        mean(&single.2),
+        reason_counts(&rows, true),
+        mean(&five.2),
+        reason_counts(&rows, false)
+    );
+    let _ = writeln!(
+        out,
+        "* **ᴸq.** Assessed, single populations average {:.0} and five populations {:.0} (paper: \
+         five populations better in World 1). Among the same robots the five best of one pool \
+         can never average worse than one best from each of five sub-pools, so with one run per \
+         evaluation the single population's assessed ᴸq is the more optimistic. Re-run on fresh \
+         seeds the chosen robots give {:.0} (single) and {:.0} (five): the selection luck is \
+         {:.0} % of the single populations' re-run ᴸq and {:.0} % of the five populations'. \
+         The paper's single populations average ᴸq = {paper_single:.0} and its five \
+         populations {paper_five:.0} here; our re-run single-population value is {}.",
+        mean(&single.0),
+        mean(&five.0),
+        mean(&single.1),
+        mean(&five.1),
+        100.0 * (1.0 - mean(&single.0) / mean(&single.1)),
+        100.0 * (1.0 - mean(&five.0) / mean(&five.1)),
+        if (mean(&single.1) - paper_single).abs() < (mean(&single.0) - paper_single).abs() {
+            "closer to the paper's than our assessed one"
+        } else {
+            "not closer to the paper's than our assessed one"
+        }
+    );
+    let _ = writeln!(
+        out,
+        "* **τ.** Five populations evaluate as many robots per generation and run {:.1}× as \
+         many generations, so their τ is longer; the paper found the two comparable.\n",
+        mean(&five.2) / mean(&single.2).max(1e-9)
+    );
 }
 
 fn stl_section(out: &mut String, ds: &Dataset, e: Experiment) {
@@ -1286,12 +1579,14 @@ fn differences(out: &mut String, ds: &Dataset) {
     }
     if !ltl_flips.is_empty() {
         items.push(format!(
-            "Table 7: {} significance calls differ from the paper's — {}. Likely reasons: the \
-             GA's open rules (algorithm-notes §5: failure time = limit + penalty, relative \
-             |Δf| tolerance, no elitism) and our worlds. Five populations of five assess the \
-             fittest robot of each population, so one population that has not yet reached the \
-             finish line (task time 1250 s + a door penalty) drags ᴸq up, and reaching the \
-             criteria in every population takes more generations (τ).",
+            "Table 7: {} significance calls differ from the paper's — {}. Measured in the \
+             \"Why\" sections under each Table 7: a single population's assessed robots are its \
+             five best of one noisy run each, the five populations' one best each, so the single \
+             population meets Table 3 within a few generations with an optimistic ᴸq (its chosen \
+             robots re-run on fresh seeds come out worse), while five populations need more \
+             generations (τ) and keep a population that has not reached the finish line in \
+             their mean. The GA's open rules (algorithm-notes §5: failure time = limit + \
+             penalty, relative |Δf| tolerance, no elitism) and our worlds also differ.",
             ltl_flips.len(),
             ltl_flips.join("; ")
         ));
@@ -1461,6 +1756,7 @@ mod tests {
             contacts: collisions,
             cycles: (t_s / 0.192) as u64,
             difference_rate: 0.2,
+            file: 0,
         }
     }
 
@@ -1502,6 +1798,7 @@ mod tests {
                 repeats: 0,
                 seeds: BTreeMap::new(),
                 options: vec![],
+                seed_files: 1,
             },
             stl,
             ltl: vec![],

@@ -25,6 +25,7 @@ use rayon::prelude::*;
 
 use crate::plan::{
     Experiment, PlanParams, SetId, Shard, SystemId, TrialSpec, full_plan, name_id, random_set_seed,
+    seeds_key,
 };
 use crate::record::{
     CsvRow, HistoryRow, LtlRow, StlRow, canonicalise, read_csv, to_csv, write_atomic,
@@ -68,10 +69,11 @@ pub struct RunConfig {
     pub params: PlanParams,
     /// Which slice.
     pub shard: Shard,
-    /// Seeds of the eight-antigen seeded systems (required for `stl`).
-    pub seeds_stl: Option<SeedsSource>,
-    /// Seeds of the nine-antigen seeded systems (required for `nine`).
-    pub seeds_nine: Option<SeedsSource>,
+    /// Seeds files of the eight-antigen seeded systems, one per `params.seed_files`
+    /// (required for `stl`).
+    pub seeds_stl: Vec<SeedsSource>,
+    /// Seeds files of the nine-antigen seeded systems (required for `nine`).
+    pub seeds_nine: Vec<SeedsSource>,
     /// The learning core's knobs (antigen scheme is set per experiment).
     pub config: Config,
     /// Trial caps and accounting.
@@ -80,6 +82,16 @@ pub struct RunConfig {
     pub progress: bool,
     /// Result-changing command-line options, recorded in `meta.json` and the report.
     pub options: Vec<String>,
+}
+
+impl RunConfig {
+    /// The seeds files of `e`'s seeded systems.
+    pub fn seeds_for(&self, e: Experiment) -> &[SeedsSource] {
+        match e {
+            Experiment::Nine => &self.seeds_nine,
+            _ => &self.seeds_stl,
+        }
+    }
 }
 
 /// What a run did.
@@ -140,12 +152,11 @@ struct StlInputs<'a> {
 }
 
 impl StlInputs<'_> {
-    fn seeds(&self, e: Experiment) -> anyhow::Result<&SeedsSource> {
-        let s = match e {
-            Experiment::Nine => self.cfg.seeds_nine.as_ref(),
-            _ => self.cfg.seeds_stl.as_ref(),
-        };
-        s.with_context(|| format!("experiment {e} needs seeds for SIE/SRL"))
+    fn seeds(&self, e: Experiment, file: u8) -> anyhow::Result<&SeedsSource> {
+        self.cfg
+            .seeds_for(e)
+            .get(usize::from(file))
+            .with_context(|| format!("experiment {e} needs seeds file {} for SIE/SRL", file + 1))
     }
 
     fn run(&self, spec: &TrialSpec) -> anyhow::Result<StlRow> {
@@ -155,6 +166,7 @@ impl StlInputs<'_> {
             set,
             world,
             trial,
+            file,
         } = *spec
         else {
             bail!("not an STL trial: {spec:?}");
@@ -167,7 +179,7 @@ impl StlInputs<'_> {
             match (ais_system(system), set) {
                 (None, _) => (Box::new(HandDesignedController::new(cfg, seed)), "-".into()),
                 (Some(sys), SetId::None) => {
-                    let seeds = self.seeds(experiment)?;
+                    let seeds = self.seeds(experiment, file)?;
                     let c = AisController::for_system(cfg, sys, Some(&seeds.file), seed)
                         .with_context(|| format!("{spec:?}: cannot build the network"))?;
                     (Box::new(c), seeds.digest())
@@ -204,6 +216,7 @@ impl StlInputs<'_> {
             contacts: r.contacts,
             cycles: r.cycles,
             difference_rate: r.difference_rate,
+            file,
         })
     }
 }
@@ -305,27 +318,31 @@ fn build_stl_inputs<'a>(cfg: &'a RunConfig, specs: &[TrialSpec]) -> anyhow::Resu
             random_sets.insert((experiment, system, set), net);
         }
     }
-    for (e, s) in [
-        (Experiment::Stl, cfg.seeds_stl.as_ref()),
-        (Experiment::Nine, cfg.seeds_nine.as_ref()),
-    ] {
-        let needed = specs.iter().any(|t| {
-            matches!(t, TrialSpec::Stl { experiment, system, .. }
-                if *experiment == e && matches!(system, SystemId::Sie | SystemId::Srl))
-        });
-        if !needed {
-            continue;
-        }
-        let Some(s) = s else {
-            bail!("experiment {e} needs seeds for SIE/SRL");
-        };
-        if s.file.antigens != scheme_of(e) {
-            bail!(
-                "seeds {}: antigens {:?}, but experiment {e} needs {:?}",
-                s.origin,
-                s.file.antigens,
-                scheme_of(e)
-            );
+    for e in [Experiment::Stl, Experiment::Nine] {
+        for spec in specs {
+            let TrialSpec::Stl {
+                experiment,
+                system: SystemId::Sie | SystemId::Srl,
+                file,
+                ..
+            } = *spec
+            else {
+                continue;
+            };
+            if experiment != e {
+                continue;
+            }
+            let Some(s) = cfg.seeds_for(e).get(usize::from(file)) else {
+                bail!("experiment {e} needs seeds file {} for SIE/SRL", file + 1);
+            };
+            if s.file.antigens != scheme_of(e) {
+                bail!(
+                    "seeds {}: antigens {:?}, but experiment {e} needs {:?}",
+                    s.origin,
+                    s.file.antigens,
+                    scheme_of(e)
+                );
+            }
         }
     }
     Ok(StlInputs {
@@ -380,14 +397,12 @@ pub fn run(cfg: &RunConfig, out: &Path, ltl: Option<LtlRunner>) -> anyhow::Resul
     let stl = run_stl_trials(cfg, &specs)?;
     let sim_s = stl.iter().map(|r| r.t_s).sum();
     let mut seeds_files = BTreeMap::new();
-    for (e, s) in [
-        (Experiment::Stl, cfg.seeds_stl.as_ref()),
-        (Experiment::Nine, cfg.seeds_nine.as_ref()),
-    ] {
-        if let Some(s) = s
-            && cfg.params.experiments.contains(&e)
-        {
-            seeds_files.insert(e.name().to_string(), s.file.clone());
+    for e in [Experiment::Stl, Experiment::Nine] {
+        if !cfg.params.experiments.contains(&e) {
+            continue;
+        }
+        for (k, s) in cfg.seeds_for(e).iter().enumerate() {
+            seeds_files.insert(seeds_key(e, k as u8), s.file.clone());
         }
     }
     let ds = Dataset {
@@ -408,15 +423,13 @@ pub fn run(cfg: &RunConfig, out: &Path, ltl: Option<LtlRunner>) -> anyhow::Resul
 /// The `meta.json` of a run configuration.
 pub fn meta_of(cfg: &RunConfig) -> Meta {
     let mut seeds = BTreeMap::new();
-    for (e, s) in [
-        (Experiment::Stl, cfg.seeds_stl.as_ref()),
-        (Experiment::Nine, cfg.seeds_nine.as_ref()),
-    ] {
-        if let Some(s) = s
-            && cfg.params.experiments.contains(&e)
-        {
+    for e in [Experiment::Stl, Experiment::Nine] {
+        if !cfg.params.experiments.contains(&e) {
+            continue;
+        }
+        for (k, s) in cfg.seeds_for(e).iter().enumerate() {
             seeds.insert(
-                e.name().to_string(),
+                seeds_key(e, k as u8),
                 format!(
                     "{} (world {}, {} sets, limits {:?}, GA seed {}, {} generations, digest {})",
                     s.origin,
@@ -442,6 +455,7 @@ pub fn meta_of(cfg: &RunConfig) -> Meta {
         repeats: cfg.params.repeats,
         seeds,
         options: cfg.options.clone(),
+        seed_files: cfg.params.seed_files,
     }
 }
 
@@ -477,9 +491,9 @@ pub fn write_report(ds: &Dataset, out: &Path) -> anyhow::Result<()> {
     crate::plots::write_all(ds, out)
 }
 
-/// `seeds-<experiment>.json`.
-pub fn seeds_file_name(experiment: &str) -> String {
-    format!("seeds-{experiment}.json")
+/// `seeds-<key>.json` (key: [`crate::plan::seeds_key`], e.g. `stl`, `stl-2`).
+pub fn seeds_file_name(key: &str) -> String {
+    format!("seeds-{key}.json")
 }
 
 /// Read the data set of an output directory.
@@ -496,11 +510,12 @@ pub fn load_dataset(dir: &Path) -> anyhow::Result<Dataset> {
         history: read_csv(&dir.join(files::HISTORY))?,
         seeds_files: BTreeMap::new(),
     };
-    for e in [Experiment::Stl, Experiment::Nine] {
-        let p = dir.join(seeds_file_name(e.name()));
+    let keys: Vec<String> = ds.meta.seeds.keys().cloned().collect();
+    for key in keys {
+        let p = dir.join(seeds_file_name(&key));
         if p.exists() {
             let f = SeedsFile::load(&p).map_err(|e| anyhow::anyhow!("{e}"))?;
-            ds.seeds_files.insert(e.name().to_string(), f);
+            ds.seeds_files.insert(key, f);
         }
     }
     canonicalise(&mut ds.stl, files::STL)?;
@@ -521,6 +536,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> anyhow::Result<(usize, usize)> {
         let same = ds.meta.base_seed == all.meta.base_seed
             && ds.meta.trials == all.meta.trials
             && ds.meta.repeats == all.meta.repeats
+            && ds.meta.seed_files == all.meta.seed_files
             && ds.meta.options == all.meta.options;
         let seeds_agree = ds
             .meta
@@ -567,6 +583,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> anyhow::Result<(usize, usize)> {
         experiments,
         trials: all.meta.trials,
         repeats: all.meta.repeats,
+        seed_files: all.meta.seed_files,
     };
     let expected = full_plan(&params).len();
     write_outputs(&all, out)?;

@@ -26,6 +26,7 @@ fn random_seeds(scheme: AntigenScheme) -> SeedsFile {
         rng_seed: 99,
         generations: 0,
         knobs: serde_json::json!({}),
+        attempts: Vec::new(),
         sets: (0..5)
             .map(|i| SeedSet {
                 t: 300.0 + 10.0 * f64::from(i),
@@ -51,16 +52,21 @@ fn config(shard: Shard) -> RunConfig {
             experiments: vec![Experiment::Stl, Experiment::Nine],
             trials: 1,
             repeats: 0,
+            seed_files: 2,
         },
         shard,
-        seeds_stl: Some(SeedsSource {
-            file: random_seeds(AntigenScheme::Eight),
-            origin: "test".into(),
-        }),
-        seeds_nine: Some(SeedsSource {
-            file: random_seeds(AntigenScheme::Nine),
-            origin: "test".into(),
-        }),
+        seeds_stl: (0..2)
+            .map(|_| SeedsSource {
+                file: random_seeds(AntigenScheme::Eight),
+                origin: "test".into(),
+            })
+            .collect(),
+        seeds_nine: (0..2)
+            .map(|_| SeedsSource {
+                file: random_seeds(AntigenScheme::Nine),
+                origin: "test".into(),
+            })
+            .collect(),
         config: Config::default(),
         settings: TrialSettings {
             limits: RunLimits {
@@ -83,7 +89,8 @@ fn shards_merged_equal_one_unsharded_run() {
     let tmp = tempfile::tempdir().unwrap();
     let whole = tmp.path().join("whole");
     let stats = run::run(&config(Shard::ALL), &whole, None).unwrap();
-    assert_eq!(stats.trials, (7 + 4) * 3);
+    // SIE and SRL on each of the two seeds files: eight antigens 2·2 + 5 rows, nine 2·2 + 2.
+    assert_eq!(stats.trials, (9 + 6) * 3);
     let mut dirs = Vec::new();
     for k in 1..=3 {
         let d = tmp.path().join(format!("shard{k}"));
@@ -99,9 +106,14 @@ fn shards_merged_equal_one_unsharded_run() {
         files::REPORT,
         "box_stl_q.png",
         "box_nine_C.png",
+        "seeds-stl-2.json",
+        "seeds-nine-2.json",
     ] {
         assert!(read(&whole, f) == read(&merged, f), "{f} differs");
     }
+    let report = String::from_utf8(read(&merged, files::REPORT)).unwrap();
+    assert!(report.contains("## Per seeds file (2 independent GA runs"), "{report}");
+    assert!(report.contains("| all files pooled |"), "{report}");
     // A shard alone is a strict subset, and merging a shard twice is refused.
     assert_ne!(read(&dirs[0], files::STL), read(&whole, files::STL));
     let e = run::merge(&[dirs[0].clone(), dirs[0].clone()], &tmp.path().join("dup"))

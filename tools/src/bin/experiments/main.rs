@@ -67,12 +67,20 @@ struct RunArgs {
     /// Run only slice K of N (1-based), e.g. 3/8.
     #[arg(long, default_value = "1/1")]
     shard: Shard,
-    /// Seeds file (8 antigens) for SIE/SRL; default: evolve with the GA (`--limits stl`).
+    /// Independent seeds files per STL experiment (8 and 9 antigens): the seeded systems run
+    /// every trial on each, and the report gives Tables 8–10 and H2/H4 per file and pooled.
+    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u8).range(1..=20))]
+    seed_files: u8,
+    /// Seeds file (8 antigens) for SIE/SRL, repeatable (as many as --seed-files); default:
+    /// evolve with the GA (`--limits stl`, re-run until the §6.4 target is met).
     #[arg(long)]
-    seeds: Option<PathBuf>,
-    /// Seeds file (9 antigens) for the nine-antigen SIE/SRL; default: evolve with the GA.
+    seeds: Vec<PathBuf>,
+    /// Seeds file (9 antigens) for the nine-antigen SIE/SRL, repeatable; default: evolve.
     #[arg(long)]
-    seeds_nine: Option<PathBuf>,
+    seeds_nine: Vec<PathBuf>,
+    /// GA runs per seeds file before giving up on the §6.4 target.
+    #[arg(long, default_value_t = epuck_tools::ltl::SEEDS_ATTEMPTS)]
+    attempts: u32,
     /// Learning-core configuration (TOML); default: the built-in defaults.
     #[arg(long)]
     config: Option<PathBuf>,
@@ -90,13 +98,23 @@ struct RunArgs {
     out: PathBuf,
 }
 
-fn load_seeds(path: &Option<PathBuf>) -> anyhow::Result<Option<SeedsSource>> {
-    let Some(p) = path else { return Ok(None) };
-    let file = SeedsFile::load(p)?;
-    Ok(Some(SeedsSource {
-        file,
-        origin: p.display().to_string(),
-    }))
+fn load_seeds(paths: &[PathBuf], files: u8, flag: &str) -> anyhow::Result<Vec<SeedsSource>> {
+    if !paths.is_empty() && paths.len() != usize::from(files) {
+        anyhow::bail!(
+            "{flag} given {} time(s) but --seed-files is {files}: pass one {flag} per seeds file (e.g. --seed-files {})",
+            paths.len(),
+            paths.len()
+        );
+    }
+    paths
+        .iter()
+        .map(|p| {
+            Ok(SeedsSource {
+                file: SeedsFile::load(p)?,
+                origin: p.display().to_string(),
+            })
+        })
+        .collect()
 }
 
 fn run_cmd(a: RunArgs) -> anyhow::Result<()> {
@@ -129,31 +147,45 @@ fn run_cmd(a: RunArgs) -> anyhow::Result<()> {
         experiments: experiments.clone(),
         trials: a.trials,
         repeats: a.repeats,
+        seed_files: a.seed_files,
     };
-    let mut seeds_stl = load_seeds(&a.seeds)?;
-    let mut seeds_nine = load_seeds(&a.seeds_nine)?;
+    let mut seeds_stl = load_seeds(&a.seeds, a.seed_files, "--seeds")?;
+    let mut seeds_nine = load_seeds(&a.seeds_nine, a.seed_files, "--seeds-nine")?;
     for (e, slot, scheme) in [
         (Experiment::Stl, &mut seeds_stl, AntigenScheme::Eight),
         (Experiment::Nine, &mut seeds_nine, AntigenScheme::Nine),
     ] {
-        if experiments.contains(&e) && slot.is_none() {
-            let t = Instant::now();
-            eprintln!("evolving {e} seeds with the GA (world1, 5 x 10, --limits stl)…");
-            *slot = Some(epuck_tools::ltl::evolve_stl_seeds(
-                &config, a.seed, e, scheme, &a.out,
-            )?);
-            eprintln!("  done in {:.1} s", t.elapsed().as_secs_f64());
+        if experiments.contains(&e) && slot.is_empty() {
+            for k in 0..a.seed_files {
+                let t = Instant::now();
+                eprintln!(
+                    "evolving {e} seeds file {}/{} with the GA (world1, 5 x 10, --limits stl)…",
+                    k + 1,
+                    a.seed_files
+                );
+                let s = epuck_tools::ltl::evolve_stl_seeds(
+                    &config, a.seed, e, k, scheme, &a.out, a.attempts,
+                )?;
+                eprintln!(
+                    "  done in {:.1} s ({} attempt(s))",
+                    t.elapsed().as_secs_f64(),
+                    s.file.attempts.len()
+                );
+                slot.push(s);
+            }
         }
     }
     let mut options = Vec::new();
-    for (flag, v) in [
-        ("--config", &a.config),
-        ("--seeds", &a.seeds),
-        ("--seeds-nine", &a.seeds_nine),
-    ] {
-        if let Some(p) = v {
+    if let Some(p) = &a.config {
+        options.push(format!("--config {}", p.display()));
+    }
+    for (flag, v) in [("--seeds", &a.seeds), ("--seeds-nine", &a.seeds_nine)] {
+        for p in v {
             options.push(format!("{flag} {}", p.display()));
         }
+    }
+    if a.attempts != epuck_tools::ltl::SEEDS_ATTEMPTS {
+        options.push(format!("--attempts {}", a.attempts));
     }
     if a.stop_at_collision_cap {
         options.push("--stop-at-collision-cap".into());
