@@ -8,8 +8,8 @@
 //! * `b × k3` — the clone dynamics of eq 7, `N ← b S₂ + N (1 − k3)`;
 //! * `k1 × k2` — stimulation (eq 9) and suppression (eq 10), at the configuration's b, k3.
 //!
-//! Every cell meets the same trials (the reproduction's SIE trial identities, so the same
-//! layouts and controller seeds: common random numbers across cells). Per cell and world:
+//! Every cell meets the same trials (the reproduction's SIE trial identities on its first
+//! seeds file, so the same layouts and controller seeds: common random numbers across cells). Per cell and world:
 //! the difference rate pooled over steps (Σ differences / Σ steps) and as the mean of the
 //! per-run rates, mean ˢT, ˢC, ˢq (capped as Table 8) and failures. Output: `calibrate.csv`,
 //! heat maps `calibrate_<grid>_<metric>.png`; the report renders a section from the CSV.
@@ -315,6 +315,7 @@ pub fn run(p: &CalibrateParams, progress: bool) -> anyhow::Result<Vec<CellRow>> 
                 set: SetId::None,
                 world: p.worlds[w],
                 trial: t,
+                file: 0,
             };
             let mut ctl = AisController::for_system(
                 &cfg,

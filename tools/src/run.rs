@@ -24,6 +24,7 @@ use rayon::prelude::*;
 
 use crate::plan::{
     Experiment, PlanParams, SetId, Shard, SystemId, TrialSpec, full_plan, name_id, random_set_seed,
+    seeds_key,
 };
 use crate::record::{
     ActingRow, CsvRow, HistoryRow, LtlRow, StlRow, canonicalise, read_csv, to_csv, write_atomic,
@@ -69,10 +70,11 @@ pub struct RunConfig {
     pub params: PlanParams,
     /// Which slice.
     pub shard: Shard,
-    /// Seeds of the eight-antigen seeded systems (required for `stl`).
-    pub seeds_stl: Option<SeedsSource>,
-    /// Seeds of the nine-antigen seeded systems (required for `nine`).
-    pub seeds_nine: Option<SeedsSource>,
+    /// Seeds files of the eight-antigen seeded systems, one per `params.seed_files`
+    /// (required for `stl`).
+    pub seeds_stl: Vec<SeedsSource>,
+    /// Seeds files of the nine-antigen seeded systems (required for `nine`).
+    pub seeds_nine: Vec<SeedsSource>,
     /// The learning core's knobs (antigen scheme is set per experiment).
     pub config: Config,
     /// Trial caps and accounting.
@@ -84,6 +86,16 @@ pub struct RunConfig {
     /// Camera range of the simulated e-puck (m); `None` = the simulator's default. The
     /// modelling choice of how far the target can be seen (docs/stl.md).
     pub camera_range_m: Option<f64>,
+}
+
+impl RunConfig {
+    /// The seeds files of `e`'s seeded systems.
+    pub fn seeds_for(&self, e: Experiment) -> &[SeedsSource] {
+        match e {
+            Experiment::Nine => &self.seeds_nine,
+            _ => &self.seeds_stl,
+        }
+    }
 }
 
 /// What a run did.
@@ -144,12 +156,11 @@ struct StlInputs<'a> {
 }
 
 impl StlInputs<'_> {
-    fn seeds(&self, e: Experiment) -> anyhow::Result<&SeedsSource> {
-        let s = match e {
-            Experiment::Nine => self.cfg.seeds_nine.as_ref(),
-            _ => self.cfg.seeds_stl.as_ref(),
-        };
-        s.with_context(|| format!("experiment {e} needs seeds for SIE/SRL"))
+    fn seeds(&self, e: Experiment, file: u8) -> anyhow::Result<&SeedsSource> {
+        self.cfg
+            .seeds_for(e)
+            .get(usize::from(file))
+            .with_context(|| format!("experiment {e} needs seeds file {} for SIE/SRL", file + 1))
     }
 
     fn run(&self, spec: &TrialSpec) -> anyhow::Result<(StlRow, ActingRow)> {
@@ -159,6 +170,7 @@ impl StlInputs<'_> {
             set,
             world,
             trial,
+            file,
         } = *spec
         else {
             bail!("not an STL trial: {spec:?}");
@@ -176,7 +188,7 @@ impl StlInputs<'_> {
             ),
         };
         let seeds = match (ais_system(system), set) {
-            (Some(_), SetId::None) => Some(self.seeds(experiment)?),
+            (Some(_), SetId::None) => Some(self.seeds(experiment, file)?),
             _ => None,
         };
         let digest = match (seeds, random) {
@@ -228,6 +240,7 @@ impl StlInputs<'_> {
             contacts: r.contacts,
             cycles: r.cycles,
             difference_rate: r.difference_rate,
+            file,
         };
         Ok((row, acting))
     }
@@ -330,27 +343,31 @@ fn build_stl_inputs<'a>(cfg: &'a RunConfig, specs: &[TrialSpec]) -> anyhow::Resu
             random_sets.insert((experiment, system, set), net);
         }
     }
-    for (e, s) in [
-        (Experiment::Stl, cfg.seeds_stl.as_ref()),
-        (Experiment::Nine, cfg.seeds_nine.as_ref()),
-    ] {
-        let needed = specs.iter().any(|t| {
-            matches!(t, TrialSpec::Stl { experiment, system, .. }
-                if *experiment == e && matches!(system, SystemId::Sie | SystemId::Srl))
-        });
-        if !needed {
-            continue;
-        }
-        let Some(s) = s else {
-            bail!("experiment {e} needs seeds for SIE/SRL");
-        };
-        if s.file.antigens != scheme_of(e) {
-            bail!(
-                "seeds {}: antigens {:?}, but experiment {e} needs {:?}",
-                s.origin,
-                s.file.antigens,
-                scheme_of(e)
-            );
+    for e in [Experiment::Stl, Experiment::Nine] {
+        for spec in specs {
+            let TrialSpec::Stl {
+                experiment,
+                system: SystemId::Sie | SystemId::Srl,
+                file,
+                ..
+            } = *spec
+            else {
+                continue;
+            };
+            if experiment != e {
+                continue;
+            }
+            let Some(s) = cfg.seeds_for(e).get(usize::from(file)) else {
+                bail!("experiment {e} needs seeds file {} for SIE/SRL", file + 1);
+            };
+            if s.file.antigens != scheme_of(e) {
+                bail!(
+                    "seeds {}: antigens {:?}, but experiment {e} needs {:?}",
+                    s.origin,
+                    s.file.antigens,
+                    scheme_of(e)
+                );
+            }
         }
     }
     Ok(StlInputs {
@@ -408,14 +425,12 @@ pub fn run(cfg: &RunConfig, out: &Path, ltl: Option<LtlRunner>) -> anyhow::Resul
     let (stl, acting) = run_stl_trials(cfg, &specs)?;
     let sim_s = stl.iter().map(|r| r.t_s).sum();
     let mut seeds_files = BTreeMap::new();
-    for (e, s) in [
-        (Experiment::Stl, cfg.seeds_stl.as_ref()),
-        (Experiment::Nine, cfg.seeds_nine.as_ref()),
-    ] {
-        if let Some(s) = s
-            && cfg.params.experiments.contains(&e)
-        {
-            seeds_files.insert(e.name().to_string(), s.file.clone());
+    for e in [Experiment::Stl, Experiment::Nine] {
+        if !cfg.params.experiments.contains(&e) {
+            continue;
+        }
+        for (k, s) in cfg.seeds_for(e).iter().enumerate() {
+            seeds_files.insert(seeds_key(e, k as u8), s.file.clone());
         }
     }
     let ds = Dataset {
@@ -439,15 +454,13 @@ pub fn run(cfg: &RunConfig, out: &Path, ltl: Option<LtlRunner>) -> anyhow::Resul
 /// The `meta.json` of a run configuration.
 pub fn meta_of(cfg: &RunConfig) -> Meta {
     let mut seeds = BTreeMap::new();
-    for (e, s) in [
-        (Experiment::Stl, cfg.seeds_stl.as_ref()),
-        (Experiment::Nine, cfg.seeds_nine.as_ref()),
-    ] {
-        if let Some(s) = s
-            && cfg.params.experiments.contains(&e)
-        {
+    for e in [Experiment::Stl, Experiment::Nine] {
+        if !cfg.params.experiments.contains(&e) {
+            continue;
+        }
+        for (k, s) in cfg.seeds_for(e).iter().enumerate() {
             seeds.insert(
-                e.name().to_string(),
+                seeds_key(e, k as u8),
                 format!(
                     "{} (world {}, {} sets, limits {:?}, GA seed {}, {} generations, digest {})",
                     s.origin,
@@ -473,6 +486,7 @@ pub fn meta_of(cfg: &RunConfig) -> Meta {
         repeats: cfg.params.repeats,
         seeds,
         options: cfg.options.clone(),
+        seed_files: cfg.params.seed_files,
         deviations: crate::report::paper_deviations(&cfg.config),
     }
 }
@@ -513,9 +527,9 @@ pub fn write_report(ds: &Dataset, out: &Path) -> anyhow::Result<()> {
     crate::plots::write_all(ds, out)
 }
 
-/// `seeds-<experiment>.json`.
-pub fn seeds_file_name(experiment: &str) -> String {
-    format!("seeds-{experiment}.json")
+/// `seeds-<key>.json` (key: [`crate::plan::seeds_key`], e.g. `stl`, `stl-2`).
+pub fn seeds_file_name(key: &str) -> String {
+    format!("seeds-{key}.json")
 }
 
 /// Read the data set of an output directory.
@@ -534,11 +548,12 @@ pub fn load_dataset(dir: &Path) -> anyhow::Result<Dataset> {
         history: read_csv(&dir.join(files::HISTORY))?,
         seeds_files: BTreeMap::new(),
     };
-    for e in [Experiment::Stl, Experiment::Nine] {
-        let p = dir.join(seeds_file_name(e.name()));
+    let keys: Vec<String> = ds.meta.seeds.keys().cloned().collect();
+    for key in keys {
+        let p = dir.join(seeds_file_name(&key));
         if p.exists() {
             let f = SeedsFile::load(&p).map_err(|e| anyhow::anyhow!("{e}"))?;
-            ds.seeds_files.insert(e.name().to_string(), f);
+            ds.seeds_files.insert(key, f);
         }
     }
     canonicalise(&mut ds.stl, files::STL)?;
@@ -560,6 +575,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> anyhow::Result<(usize, usize)> {
         let same = ds.meta.base_seed == all.meta.base_seed
             && ds.meta.trials == all.meta.trials
             && ds.meta.repeats == all.meta.repeats
+            && ds.meta.seed_files == all.meta.seed_files
             && ds.meta.options == all.meta.options
             && ds.meta.deviations == all.meta.deviations;
         let seeds_agree = ds
@@ -611,6 +627,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> anyhow::Result<(usize, usize)> {
         experiments,
         trials: all.meta.trials,
         repeats: all.meta.repeats,
+        seed_files: all.meta.seed_files,
     };
     let expected = full_plan(&params).len();
     write_outputs(&all, out)?;

@@ -82,6 +82,8 @@ pub struct TraceParams {
     pub trial: u32,
     /// Base seed of the sweep.
     pub base_seed: u64,
+    /// Seeds file of SIE/SRL (0-based; `stl.csv`'s `file` column minus 1).
+    pub file: u8,
 }
 
 /// Rebuild and run one trial; returns its result and every step.
@@ -97,6 +99,7 @@ pub fn trace(
         set: p.set,
         world: p.world,
         trial: p.trial,
+        file: p.file,
     };
     let mut cfg = config.clone();
     if p.experiment == Experiment::Nine {
@@ -192,6 +195,7 @@ mod tests {
             world: "pen",
             trial: 0,
             base_seed: 1,
+            file: 0,
         };
         let mut settings = TrialSettings::default();
         settings.limits.max_time = Duration::from_secs(60);
@@ -213,6 +217,7 @@ mod tests {
             world: "pen",
             trial: 0,
             base_seed: 1,
+            file: 0,
         };
         let e = trace(&p, &Config::default(), None, &TrialSettings::default())
             .err()
