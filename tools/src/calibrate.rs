@@ -106,8 +106,8 @@ pub struct CalibrateParams {
     pub grids: Vec<Grid>,
     /// The configuration every cell starts from.
     pub config: Config,
-    /// Seeds file of the SIE trials.
-    pub seeds: SeedsFile,
+    /// Seeds files of the SIE trials (file `k` runs the sweep's SIE trials on file `k`).
+    pub seeds: Vec<SeedsFile>,
     /// Trials per world and cell.
     pub trials_per_world: u32,
     /// Worlds.
@@ -129,6 +129,8 @@ pub struct CellRow {
     pub col: f64,
     /// World, or `all`.
     pub world: String,
+    /// Seeds file (1-based), or `all` (pooled over the files).
+    pub file: String,
     /// Trials.
     pub n: usize,
     /// Σ differences / Σ steps.
@@ -146,16 +148,18 @@ pub struct CellRow {
 }
 
 /// The CSV header.
-pub const HEADER: &str = "grid,row,col,world,n,pooled_rate,run_rate,mean_T,mean_C,mean_q,failures";
+pub const HEADER: &str =
+    "grid,row,col,world,file,n,pooled_rate,run_rate,mean_T,mean_C,mean_q,failures";
 
 impl CellRow {
     fn to_csv(&self) -> String {
         format!(
-            "{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{}",
             self.grid.name(),
             self.row,
             self.col,
             self.world,
+            self.file,
             self.n,
             self.pooled_rate,
             self.run_rate,
@@ -168,8 +172,8 @@ impl CellRow {
 
     fn from_csv(line: &str) -> Result<CellRow, String> {
         let f: Vec<&str> = line.split(',').collect();
-        if f.len() != 11 {
-            return Err(format!("{} fields, expected 11", f.len()));
+        if f.len() != 12 {
+            return Err(format!("{} fields, expected 12", f.len()));
         }
         let num = |i: usize| -> Result<f64, String> {
             f[i].parse::<f64>()
@@ -184,13 +188,14 @@ impl CellRow {
             row: num(1)?,
             col: num(2)?,
             world: f[3].to_string(),
-            n: int(4)?,
-            pooled_rate: num(5)?,
-            run_rate: num(6)?,
-            t_s: num(7)?,
-            collisions: num(8)?,
-            q: num(9)?,
-            failures: int(10)?,
+            file: f[4].to_string(),
+            n: int(5)?,
+            pooled_rate: num(6)?,
+            run_rate: num(7)?,
+            t_s: num(8)?,
+            collisions: num(9)?,
+            q: num(10)?,
+            failures: int(11)?,
         })
     }
 }
@@ -227,6 +232,7 @@ pub fn read(dir: &Path) -> anyhow::Result<Option<Vec<CellRow>>> {
 #[derive(Debug, Clone, Copy)]
 struct Run {
     world: usize,
+    file: usize,
     cycles: u64,
     differences: f64,
     rate: f64,
@@ -240,6 +246,7 @@ fn summarise(
     row: f64,
     col: f64,
     world: &str,
+    file: &str,
     runs: &[&Run],
     caps: &Caps,
 ) -> CellRow {
@@ -254,6 +261,7 @@ fn summarise(
         row,
         col,
         world: world.to_string(),
+        file: file.to_string(),
         n,
         pooled_rate: if steps > 0 { diffs / steps as f64 } else { 0.0 },
         run_rate: runs.iter().map(|r| r.rate).sum::<f64>() / nf,
@@ -291,9 +299,11 @@ pub fn run(p: &CalibrateParams, progress: bool) -> anyhow::Result<Vec<CellRow>> 
                 cfg.ais
                     .validate()
                     .map_err(|e| anyhow::anyhow!("grid {}: {e}", grid.kind.name()))?;
-                for w in 0..worlds.len() {
-                    for t in 0..p.trials_per_world {
-                        jobs.push((g, r, c, w, t));
+                for f in 0..p.seeds.len() {
+                    for w in 0..worlds.len() {
+                        for t in 0..p.trials_per_world {
+                            jobs.push((g, r, c, f, w, t));
+                        }
                     }
                 }
             }
@@ -306,7 +316,7 @@ pub fn run(p: &CalibrateParams, progress: bool) -> anyhow::Result<Vec<CellRow>> 
     };
     let results: Vec<anyhow::Result<Run>> = jobs
         .par_iter()
-        .map(|&(g, r, c, w, t)| {
+        .map(|&(g, r, c, f, w, t)| {
             let grid = &p.grids[g];
             let cfg = grid.kind.apply(&p.config, grid.rows[r], grid.cols[c]);
             let spec = TrialSpec::Stl {
@@ -315,12 +325,12 @@ pub fn run(p: &CalibrateParams, progress: bool) -> anyhow::Result<Vec<CellRow>> 
                 set: SetId::None,
                 world: p.worlds[w],
                 trial: t,
-                file: 0,
+                file: u8::try_from(f).unwrap_or(u8::MAX),
             };
             let mut ctl = AisController::for_system(
                 &cfg,
                 System::Sie,
-                Some(&p.seeds),
+                Some(&p.seeds[f]),
                 spec.seed(p.base_seed),
             )
             .map_err(|e| anyhow::anyhow!("{e}"))?;
@@ -330,6 +340,7 @@ pub fn run(p: &CalibrateParams, progress: bool) -> anyhow::Result<Vec<CellRow>> 
             let d = ctl.run_difference_rate();
             Ok(Run {
                 world: w,
+                file: f,
                 cycles: d.steps,
                 differences: d.differences as f64,
                 rate: d.rate().unwrap_or(0.0),
@@ -347,15 +358,23 @@ pub fn run(p: &CalibrateParams, progress: bool) -> anyhow::Result<Vec<CellRow>> 
     for grid in &p.grids {
         for &rv in &grid.rows {
             for &cv in &grid.cols {
-                let n = worlds.len() * p.trials_per_world as usize;
+                let n = p.seeds.len() * worlds.len() * p.trials_per_world as usize;
                 let cell = &results[k..k + n];
                 k += n;
-                for (w, name) in p.worlds.iter().enumerate() {
-                    let runs: Vec<&Run> = cell.iter().filter(|r| r.world == w).collect();
-                    rows.push(summarise(grid.kind, rv, cv, name, &runs, &caps));
+                let mut files: Vec<(String, Option<usize>)> = vec![("all".into(), None)];
+                if p.seeds.len() > 1 {
+                    files.extend((0..p.seeds.len()).map(|f| ((f + 1).to_string(), Some(f))));
                 }
-                let all: Vec<&Run> = cell.iter().collect();
-                rows.push(summarise(grid.kind, rv, cv, "all", &all, &caps));
+                for (fname, fsel) in &files {
+                    let of_file = |r: &&Run| fsel.is_none_or(|f| r.file == f);
+                    for (w, name) in p.worlds.iter().enumerate() {
+                        let runs: Vec<&Run> =
+                            cell.iter().filter(|r| r.world == w && of_file(r)).collect();
+                        rows.push(summarise(grid.kind, rv, cv, name, fname, &runs, &caps));
+                    }
+                    let all: Vec<&Run> = cell.iter().filter(of_file).collect();
+                    rows.push(summarise(grid.kind, rv, cv, "all", fname, &all, &caps));
+                }
             }
         }
     }
@@ -400,7 +419,7 @@ fn matrix(
 ) -> (Vec<f64>, Vec<f64>, Vec<Vec<Option<f64>>>) {
     let sel: Vec<&CellRow> = rows
         .iter()
-        .filter(|r| r.grid == kind && r.world == world)
+        .filter(|r| r.grid == kind && r.world == world && r.file == "all")
         .collect();
     let mut rv: Vec<f64> = sel.iter().map(|r| r.row).collect();
     let mut cv: Vec<f64> = sel.iter().map(|r| r.col).collect();
@@ -499,7 +518,8 @@ pub fn write_maps(
 }
 
 /// Markdown tables of the grids (for the report): per cell, the pooled and per-run rates,
-/// ˢT, ˢq and failures over all worlds, and the per-world per-run rates.
+/// ˢT, ˢq and failures over all worlds and seeds files, the per-world per-run rates and the
+/// per-seeds-file per-run rates.
 pub fn markdown(rows: &[CellRow]) -> String {
     let mut s = String::new();
     let mut kinds: Vec<GridKind> = rows.iter().map(|r| r.grid).collect();
@@ -509,17 +529,31 @@ pub fn markdown(rows: &[CellRow]) -> String {
         let (ry, cx) = kind.axes();
         let _ = writeln!(
             s,
-            "\n| {ry} | {cx} | n | rate pooled | rate per run | world3 | world4 | pen | ˢT (s) | ˢq | fail |\n|---|---|---|---|---|---|---|---|---|---|---|"
+            "\n| {ry} | {cx} | n | rate pooled | rate per run | world3 | world4 | pen | per seeds file | ˢT (s) | ˢq | fail |\n|---|---|---|---|---|---|---|---|---|---|---|---|"
         );
-        for r in rows.iter().filter(|r| r.grid == kind && r.world == "all") {
+        for r in rows
+            .iter()
+            .filter(|r| r.grid == kind && r.world == "all" && r.file == "all")
+        {
+            let same = |x: &&CellRow| x.grid == kind && x.row == r.row && x.col == r.col;
             let w = |name: &str| {
                 rows.iter()
-                    .find(|x| x.grid == kind && x.row == r.row && x.col == r.col && x.world == name)
+                    .find(|x| same(x) && x.world == name && x.file == "all")
                     .map_or_else(|| "–".to_string(), |x| pct(x.run_rate))
+            };
+            let per_file: Vec<String> = rows
+                .iter()
+                .filter(|x| same(x) && x.world == "all" && x.file != "all")
+                .map(|x| format!("{:.0}", 100.0 * x.run_rate))
+                .collect();
+            let per_file = if per_file.is_empty() {
+                "–".to_string()
+            } else {
+                format!("{} %", per_file.join(" / "))
             };
             let _ = writeln!(
                 s,
-                "| {} | {} | {} | {} | {} | {} | {} | {} | {:.0} | {:.0} | {} |",
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {per_file} | {:.0} | {:.0} | {} |",
                 r.row,
                 r.col,
                 r.n,
@@ -548,6 +582,7 @@ mod tests {
             row: 100.0,
             col: 0.03,
             world: "world3".into(),
+            file: "all".into(),
             n: 10,
             pooled_rate: 0.2,
             run_rate: 0.19,
@@ -558,7 +593,7 @@ mod tests {
         };
         assert_eq!(CellRow::from_csv(&r.to_csv()).unwrap(), r);
         assert!(CellRow::from_csv("b_k3,1,2").is_err());
-        let e = CellRow::from_csv("b_k3,x,0,all,1,0,0,0,0,0,0").unwrap_err();
+        let e = CellRow::from_csv("b_k3,x,0,all,all,1,0,0,0,0,0,0").unwrap_err();
         assert!(e.contains("field 2"), "{e}");
     }
 

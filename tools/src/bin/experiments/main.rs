@@ -68,9 +68,10 @@ fn parse_list(s: &[f64], name: &str) -> anyhow::Result<()> {
 
 #[derive(Parser)]
 struct CalibrateArgs {
-    /// Seeds file (8 antigens) of the SIE trials.
-    #[arg(long)]
-    seeds: PathBuf,
+    /// Seeds file(s) (8 antigens) of the SIE trials; repeat for several (the K-th runs the
+    /// sweep's SIE trials on its K-th seeds file).
+    #[arg(long, required = true)]
+    seeds: Vec<PathBuf>,
     /// Grids to run: b_k3, k1_k2 (default both).
     #[arg(long, value_delimiter = ',')]
     grid: Vec<String>,
@@ -160,7 +161,11 @@ fn calibrate_cmd(a: CalibrateArgs) -> anyhow::Result<()> {
         parse_list(v, n)?;
     }
     let config = load_config(&a.config)?;
-    let seeds = SeedsFile::load(&a.seeds)?;
+    let seeds = a
+        .seeds
+        .iter()
+        .map(|p| SeedsFile::load(p).map_err(anyhow::Error::from))
+        .collect::<anyhow::Result<Vec<_>>>()?;
     let kinds: Vec<GridKind> = if a.grid.is_empty() {
         vec![GridKind::BK3, GridKind::K1K2]
     } else {
@@ -201,8 +206,11 @@ fn calibrate_cmd(a: CalibrateArgs) -> anyhow::Result<()> {
         (GridKind::K1K2, config.ais.k1, config.ais.k2),
     ];
     let maps = calibrate::write_maps(&rows, &chosen, &a.out)?;
-    let cells = rows.iter().filter(|r| r.world == "all").count();
-    for r in rows.iter().filter(|r| r.world == "all") {
+    let cells = rows
+        .iter()
+        .filter(|r| r.world == "all" && r.file == "all")
+        .count();
+    for r in rows.iter().filter(|r| r.world == "all" && r.file == "all") {
         println!(
             "grid={} row={} col={} n={} rate_pooled={:.4} rate_run={:.4} mean_T={:.0} mean_q={:.0} failures={}",
             r.grid.name(),
@@ -220,7 +228,7 @@ fn calibrate_cmd(a: CalibrateArgs) -> anyhow::Result<()> {
     println!(
         "trials={}",
         rows.iter()
-            .filter(|r| r.world == "all")
+            .filter(|r| r.world == "all" && r.file == "all")
             .map(|r| r.n)
             .sum::<usize>()
     );
