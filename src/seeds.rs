@@ -497,14 +497,16 @@ impl SeedsFile {
 #[serde(rename_all = "snake_case")]
 pub enum Eq4Scaling {
     /// `P_ij = E_ij μ_i / φ` with the one constant φ = `ais.phi` (20), clamped to
-    /// `[p_min, p_max]`: the paper's text. Every product above φ becomes P = 1, so several
-    /// antibodies of an antigen can start tied at the top.
+    /// `[p_min, p_max]`: the paper's text and the default. Every product above φ becomes
+    /// P = 1; the tie is then broken by the unclamped product (see
+    /// [`SeedsFile::initial_paratope`]), so the antigen starts with its largest `E μ` while
+    /// the others stay close behind.
+    #[default]
     Fixed,
     /// `P_ij = E_ij μ_i / φ_j` with `φ_j = max_i E_ij μ_i` of antigen `j`'s column: the
     /// column's best antibody starts at `p_max`, the others in proportion, so no product is
-    /// clamped and the column keeps its ranking (the default; a deviation, `fixed` is the
-    /// paper's text).
-    #[default]
+    /// clamped. Measured worse (the best antibody dominates its column and the idiotypic
+    /// network rarely changes it; docs/ltl.md).
     PerAntigen,
 }
 
@@ -514,8 +516,8 @@ pub enum Eq4Scaling {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SeedingConfig {
-    /// φ of eq 4: one constant (`fixed`, the paper) or each antigen's largest `E μ`
-    /// (`per_antigen`, default).
+    /// φ of eq 4: one constant (`fixed`, the paper and the default) or each antigen's
+    /// largest `E μ` (`per_antigen`).
     pub scaling: Eq4Scaling,
     /// Lowest seeded P (paper: 0, the clamp of §5.3). Eq 6 rescales a column
     /// multiplicatively, so a P of exactly 0 stays 0 until that antibody is itself scored,
@@ -533,7 +535,7 @@ pub struct SeedingConfig {
 impl Default for SeedingConfig {
     fn default() -> Self {
         SeedingConfig {
-            scaling: Eq4Scaling::PerAntigen,
+            scaling: Eq4Scaling::Fixed,
             p_floor: 0.05,
             untested_random: true,
         }
@@ -991,7 +993,14 @@ mod tests {
         // antigen 2 (paper): untested column stays 0, tie separated at random.
         assert!(paper[0][2] != paper[1][2] && paper[0][2].max(paper[1][2]) <= TIE_STEP);
 
-        let ours = p_of(&f, &SeedingConfig::default(), 1);
+        let ours = p_of(
+            &f,
+            &SeedingConfig {
+                scaling: Eq4Scaling::PerAntigen,
+                ..SeedingConfig::default()
+            },
+            1,
+        );
         // per antigen: φ_0 = 30 → 1, 1/3.
         assert_eq!(ours[0][0], 1.0);
         assert!((ours[1][0] - 1.0 / 3.0).abs() < 1e-12);

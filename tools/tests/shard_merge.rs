@@ -112,7 +112,10 @@ fn shards_merged_equal_one_unsharded_run() {
         assert!(read(&whole, f) == read(&merged, f), "{f} differs");
     }
     let report = String::from_utf8(read(&merged, files::REPORT)).unwrap();
-    assert!(report.contains("## Per seeds file (2 independent GA runs"), "{report}");
+    assert!(
+        report.contains("## Per seeds file (2 independent GA runs"),
+        "{report}"
+    );
     assert!(report.contains("| all files pooled |"), "{report}");
     // A shard alone is a strict subset, and merging a shard twice is refused.
     assert_ne!(read(&dirs[0], files::STL), read(&whole, files::STL));
