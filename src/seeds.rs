@@ -1010,8 +1010,8 @@ mod tests {
         assert_eq!(ours[0][3], 0.05);
         assert_eq!(ours[1][3], 0.05 + TIE_STEP);
         // antigen 2: untested → random in [0.25, 0.75).
-        for i in 0..2 {
-            assert!((0.25..0.75).contains(&ours[i][2]), "{}", ours[i][2]);
+        for row in &ours {
+            assert!((0.25..0.75).contains(&row[2]), "{}", row[2]);
         }
     }
 

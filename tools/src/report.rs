@@ -758,7 +758,9 @@ fn ltl_diagnostics(out: &mut String, ds: &Dataset, world: &str) {
          |---|---|---|---|---|---|",
         crate::ltl::RERUNS
     );
-    let mut by: BTreeMap<bool, (Vec<f64>, Vec<f64>, Vec<f64>)> = BTreeMap::new();
+    // single population? → (ᴸq assessed, ᴸq re-run, generations) of every run
+    type Columns = (Vec<f64>, Vec<f64>, Vec<f64>);
+    let mut by: BTreeMap<bool, Columns> = BTreeMap::new();
     for scheme in Scheme::TABLE6 {
         let sr: Vec<&&LtlRow> = rows.iter().filter(|r| r.scheme == scheme).collect();
         if sr.is_empty() {
