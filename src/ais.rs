@@ -109,10 +109,10 @@ pub struct AisConfig {
     pub k2: f64,
     /// k3 of eq 7, the clone death rate. **Deviates from the paper**: §6.4 states k3 = 0,
     /// chosen with b, k1, k2 "to yield a mean idiotypic difference rate of approximately
-    /// 20 %". With k3 = 0, eq 7 makes N a running sum of use, the most-used antibody's C
-    /// grows to 12–18 of Φ = 25 and the rate stays at 1–5 % in our simulator; the default
-    /// 0.28 (clones relax towards `b S₂ / k3`) is the smallest change of one constant that
-    /// brings SIE's rate to ≈ 20 % (`experiments calibrate`, docs/stl.md). Paper: 0.
+    /// 20 %". With k3 = 0, eq 7 makes N a running sum of use and SIE's share of selections
+    /// with α ≠ β (pooled over steps) is 9–12 % in our simulator; the default 0.03 (clones
+    /// relax towards `b S₂ / k3`) is the smallest change of one constant that brings it to
+    /// 16–22 % in world3, world4 and pen (`experiments calibrate`, docs/stl.md). Paper: 0.
     pub k3: f64,
     /// Floor clone counts at `clone_floor` (algorithm-notes §6.2: floor at 0).
     pub clone_floor_enabled: bool,
@@ -157,7 +157,7 @@ impl Default for AisConfig {
             b: 100.0,
             k1: 0.85,
             k2: 1.10,
-            k3: 0.28,
+            k3: 0.03,
             clone_floor_enabled: true,
             clone_floor: 0.0,
             self_interaction: false,
