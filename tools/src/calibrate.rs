@@ -381,14 +381,14 @@ pub fn run(p: &CalibrateParams, progress: bool) -> anyhow::Result<Vec<CellRow>> 
     Ok(rows)
 }
 
-/// The default grids: b × k3 from the paper's (b = 100, k3 = 0) to past the default
-/// (100, 0.28), and k1 × k2 around (0.85, 1.10); six values each.
+/// The default grids: b × k3 from the paper's (b = 100, k3 = 0) to well past the default
+/// (100, 0.03), and k1 × k2 around (0.85, 1.10); six values each.
 pub fn default_grids() -> Vec<Grid> {
     vec![
         Grid {
             kind: GridKind::BK3,
             rows: vec![25.0, 50.0, 100.0, 150.0, 200.0, 400.0],
-            cols: vec![0.0, 0.03, 0.1, 0.2, 0.28, 0.4],
+            cols: vec![0.0, 0.01, 0.03, 0.05, 0.1, 0.3],
         },
         Grid {
             kind: GridKind::K1K2,
