@@ -501,93 +501,6 @@ pub fn canonicalise<T: CsvRow>(rows: &mut [T], what: &str) -> anyhow::Result<()>
     Ok(())
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    pub(crate) fn row(t_s: f64, collisions: u32, end: TrialEnd) -> StlRow {
-        StlRow {
-            experiment: Experiment::Stl,
-            system: SystemId::Uie,
-            set: SetId::R2,
-            world: "world4",
-            trial: 4,
-            seed: 1,
-            layout_seed: 2,
-            set_digest: "abc".into(),
-            end,
-            t_s,
-            collisions,
-            contacts: 3,
-            cycles: 77,
-            difference_rate: 0.2,
-            file: 0,
-        }
-    }
-
-    /// Failure accounting at the caps (§6.4, Table 10).
-    #[test]
-    fn failure_accounting_at_the_caps() {
-        let caps = Caps::default();
-        let ok = row(3999.9, 99, TrialEnd::Found);
-        assert!(!ok.failed(&caps));
-        assert_eq!(ok.q(&caps), (3999.9 + 8.0 * 99.0) / 2.0);
-        let c = row(1000.0, 100, TrialEnd::Found);
-        assert!(c.fail_collisions(&caps) && !c.fail_time(&caps) && c.failed(&caps));
-        let many = row(1678.0, 2500, TrialEnd::Found);
-        assert_eq!(many.c_capped(&caps), 100);
-        assert_eq!(
-            many.q(&caps),
-            1239.0,
-            "Table 8 URL R1 real world: C 100, T 1678"
-        );
-        let t = row(4000.0, 12, TrialEnd::TimeCap);
-        assert!(t.fail_time(&caps) && !t.fail_collisions(&caps));
-        let both = row(4000.128, 140, TrialEnd::TimeCap);
-        assert!(both.fail_time(&caps) && both.fail_collisions(&caps));
-        assert_eq!(both.t_capped(&caps), 4000.0);
-        assert_eq!(both.q(&caps), (4000.0 + 800.0) / 2.0);
-    }
-
-    #[test]
-    fn csv_round_trip_is_byte_identical() {
-        let rows = vec![
-            row(12.288, 3, TrialEnd::Found),
-            row(4000.128, 140, TrialEnd::TimeCap),
-        ];
-        let text = to_csv(&rows);
-        let back: Vec<StlRow> = from_csv(&text, "x.csv").unwrap();
-        assert_eq!(back, rows);
-        assert_eq!(to_csv(&back), text);
-    }
-
-    #[test]
-    fn bad_csv_names_line_and_field() {
-        let mut text = to_csv(&[row(12.0, 3, TrialEnd::Found)]);
-        text = text.replace(",world4,", ",world9,");
-        let e = from_csv::<StlRow>(&text, "s.csv").unwrap_err().to_string();
-        assert!(e.contains("s.csv:2") && e.contains("world9"), "{e}");
-        let e = from_csv::<StlRow>("a,b\n", "s.csv")
-            .unwrap_err()
-            .to_string();
-        assert!(e.contains("s.csv:1") && e.contains("header"), "{e}");
-        let good = to_csv(&[row(12.0, 3, TrialEnd::Found)]);
-        let tampered = good.replace(",18,0,0", ",19,0,0");
-        assert_ne!(tampered, good);
-        let e = from_csv::<StlRow>(&tampered, "s.csv")
-            .unwrap_err()
-            .to_string();
-        assert!(e.contains("field q"), "{e}");
-    }
-
-    #[test]
-    fn duplicates_rejected() {
-        let mut rows = vec![row(1.0, 0, TrialEnd::Found), row(2.0, 0, TrialEnd::Found)];
-        let e = canonicalise(&mut rows, "stl.csv").unwrap_err().to_string();
-        assert!(e.contains("twice"), "{e}");
-    }
-}
-
 /// What one STL trial's controller did (`stl_acting.csv`): the per-run tallies of
 /// [`epuckd::trial::ActingTally`] for the report's "what the controllers did" tables.
 #[derive(Debug, Clone, PartialEq)]
@@ -768,6 +681,93 @@ impl CsvRow for ActingRow {
             trial: self.trial,
             file: self.file,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    pub(crate) fn row(t_s: f64, collisions: u32, end: TrialEnd) -> StlRow {
+        StlRow {
+            experiment: Experiment::Stl,
+            system: SystemId::Uie,
+            set: SetId::R2,
+            world: "world4",
+            trial: 4,
+            seed: 1,
+            layout_seed: 2,
+            set_digest: "abc".into(),
+            end,
+            t_s,
+            collisions,
+            contacts: 3,
+            cycles: 77,
+            difference_rate: 0.2,
+            file: 0,
+        }
+    }
+
+    /// Failure accounting at the caps (§6.4, Table 10).
+    #[test]
+    fn failure_accounting_at_the_caps() {
+        let caps = Caps::default();
+        let ok = row(3999.9, 99, TrialEnd::Found);
+        assert!(!ok.failed(&caps));
+        assert_eq!(ok.q(&caps), (3999.9 + 8.0 * 99.0) / 2.0);
+        let c = row(1000.0, 100, TrialEnd::Found);
+        assert!(c.fail_collisions(&caps) && !c.fail_time(&caps) && c.failed(&caps));
+        let many = row(1678.0, 2500, TrialEnd::Found);
+        assert_eq!(many.c_capped(&caps), 100);
+        assert_eq!(
+            many.q(&caps),
+            1239.0,
+            "Table 8 URL R1 real world: C 100, T 1678"
+        );
+        let t = row(4000.0, 12, TrialEnd::TimeCap);
+        assert!(t.fail_time(&caps) && !t.fail_collisions(&caps));
+        let both = row(4000.128, 140, TrialEnd::TimeCap);
+        assert!(both.fail_time(&caps) && both.fail_collisions(&caps));
+        assert_eq!(both.t_capped(&caps), 4000.0);
+        assert_eq!(both.q(&caps), (4000.0 + 800.0) / 2.0);
+    }
+
+    #[test]
+    fn csv_round_trip_is_byte_identical() {
+        let rows = vec![
+            row(12.288, 3, TrialEnd::Found),
+            row(4000.128, 140, TrialEnd::TimeCap),
+        ];
+        let text = to_csv(&rows);
+        let back: Vec<StlRow> = from_csv(&text, "x.csv").unwrap();
+        assert_eq!(back, rows);
+        assert_eq!(to_csv(&back), text);
+    }
+
+    #[test]
+    fn bad_csv_names_line_and_field() {
+        let mut text = to_csv(&[row(12.0, 3, TrialEnd::Found)]);
+        text = text.replace(",world4,", ",world9,");
+        let e = from_csv::<StlRow>(&text, "s.csv").unwrap_err().to_string();
+        assert!(e.contains("s.csv:2") && e.contains("world9"), "{e}");
+        let e = from_csv::<StlRow>("a,b\n", "s.csv")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("s.csv:1") && e.contains("header"), "{e}");
+        let good = to_csv(&[row(12.0, 3, TrialEnd::Found)]);
+        let tampered = good.replace(",18,0,0", ",19,0,0");
+        assert_ne!(tampered, good);
+        let e = from_csv::<StlRow>(&tampered, "s.csv")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("field q"), "{e}");
+    }
+
+    #[test]
+    fn duplicates_rejected() {
+        let mut rows = vec![row(1.0, 0, TrialEnd::Found), row(2.0, 0, TrialEnd::Found)];
+        let e = canonicalise(&mut rows, "stl.csv").unwrap_err().to_string();
+        assert!(e.contains("twice"), "{e}");
     }
 }
 

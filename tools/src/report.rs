@@ -1795,172 +1795,6 @@ fn differences(out: &mut String, ds: &Dataset) {
     );
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::record::TrialEnd;
-
-    fn row(
-        e: Experiment,
-        system: SystemId,
-        set: SetId,
-        world: &'static str,
-        trial: u32,
-        t_s: f64,
-        collisions: u32,
-    ) -> StlRow {
-        StlRow {
-            experiment: e,
-            system,
-            set,
-            world,
-            trial,
-            seed: u64::from(trial),
-            layout_seed: 0,
-            set_digest: "-".into(),
-            end: if t_s >= 4000.0 {
-                TrialEnd::TimeCap
-            } else {
-                TrialEnd::Found
-            },
-            t_s,
-            collisions,
-            contacts: collisions,
-            cycles: (t_s / 0.192) as u64,
-            difference_rate: 0.2,
-            file: 0,
-        }
-    }
-
-    /// A small fixed data set: 4 trials per cell, SIE clearly best, SRL second, unseeded
-    /// worst, nine antigens no different.
-    pub(crate) fn fixed() -> Dataset {
-        let mut stl = Vec::new();
-        for e in [Experiment::Stl, Experiment::Nine] {
-            for (sys, set) in stl_rows(e) {
-                let (t, c) = match sys {
-                    SystemId::Sie => (500.0, 1),
-                    SystemId::Srl => (1200.0, 6),
-                    SystemId::Hdc => (1300.0, 2),
-                    _ => (2000.0, 40),
-                };
-                for w in STL_WORLDS {
-                    for i in 0..4u32 {
-                        let jitter = f64::from(i) * 10.0;
-                        let tt = if sys == SystemId::Url && i == 3 {
-                            4000.5
-                        } else {
-                            t + jitter
-                        };
-                        let cc = if sys == SystemId::Uie && i == 3 {
-                            150
-                        } else {
-                            c + i
-                        };
-                        stl.push(row(e, sys, set, w, i, tt, cc));
-                    }
-                }
-            }
-        }
-        Dataset {
-            meta: Meta {
-                base_seed: 1,
-                experiments: vec!["stl".into(), "nine".into()],
-                trials: 4,
-                repeats: 0,
-                seeds: BTreeMap::new(),
-                options: vec![],
-                seed_files: 1,
-                deviations: vec![],
-            },
-            stl,
-            acting: vec![],
-            calibration: vec![],
-            ltl: vec![],
-            history: vec![],
-            seeds_files: BTreeMap::new(),
-        }
-    }
-
-    #[test]
-    fn report_on_a_fixed_data_set() {
-        let ds = fixed();
-        let r = render(&ds);
-        // Table 8 row for SIE in world3: mean T = 515, C = 2.5, q = (515 + 20)/2 = 267.5.
-        assert!(
-            r.contains("| SIE | - | 4 | 2.5 (1.0) | 515 (562) | 268 (284) |"),
-            "{r}"
-        );
-        // UIE R1: one run with 150 collisions → capped at 100 and a collision failure.
-        assert!(
-            r.contains("| UIE | R1 | 25 (23) | 0 (17) | 25 (30) |"),
-            "{r}"
-        );
-        // URL R1: one run past 4000 s → a time failure.
-        assert!(
-            r.contains("| URL | R1 | 0 (43) | 25 (30) | 25 (57) |"),
-            "{r}"
-        );
-        assert!(
-            r.contains("* **H1** — seeded STL systems outperform unseeded ones: **supported**"),
-            "{r}"
-        );
-        assert!(r.contains("* **H2** — seeded systems with idiotypic effects outperform seeded RL-only systems: **supported**"), "{r}");
-        assert!(
-            r.contains("* **H3**") && r.contains("**supported**. SIE fails 0 % in world3"),
-            "{r}"
-        );
-        // Nine identical to eight: no significant difference anywhere → H4 not supported.
-        assert!(r.contains("* **H4** — task performance improves with nine antigens instead of eight: **not supported**"), "{r}");
-        assert!(r.contains("## Where our results differ from the paper's"));
-        // Deterministic.
-        assert_eq!(r, render(&ds));
-    }
-
-    #[test]
-    fn verdict_rule() {
-        let c = |a: f64, b: f64, p: f64| Comparison {
-            what: String::new(),
-            mean_a: a,
-            mean_b: b,
-            test: Some(TTest { t: 0.0, df: 1.0, p }),
-        };
-        assert_eq!(
-            Tally::of(&[c(1., 2., 0.001), c(1., 2., 0.5)]).verdict(),
-            Verdict::Supported
-        );
-        assert_eq!(
-            Tally::of(&[c(1., 2., 0.001), c(3., 2., 0.5), c(1., 2., 0.5)]).verdict(),
-            Verdict::PartlySupported
-        );
-        assert_eq!(
-            Tally::of(&[c(1., 2., 0.001), c(3., 2., 0.001)]).verdict(),
-            Verdict::NotSupported
-        );
-        assert_eq!(
-            Tally::of(&[c(1., 2., 0.5)]).verdict(),
-            Verdict::NotSupported
-        );
-        assert_eq!(Tally::of(&[]).verdict(), Verdict::NoData);
-    }
-
-    #[test]
-    fn table9_pairs_follow_the_paper() {
-        let p: Vec<String> = table9_pairs(Experiment::Stl)
-            .iter()
-            .map(|(a, sa, b, sb)| {
-                format!("{} {} {}", a.label(), b.label(), pair_set(*sa, *sb).label())
-            })
-            .collect();
-        let paper: Vec<String> = paper::TABLE9
-            .iter()
-            .map(|(a, b, s, _)| format!("{a} {b} {s}"))
-            .collect();
-        assert_eq!(p, paper);
-        assert_eq!(table9_pairs(Experiment::Nine).len(), 6);
-    }
-}
-
 /// "What the controllers did" (issue: report honestly): per system, set and world the
 /// idiotypic difference rate both ways (pooled over steps and the mean of per-run rates), the
 /// §5.3 penalties per 1000 s, and the share of steps that were antigen 0 and 1; then, for
@@ -2206,5 +2040,171 @@ pub fn calibration_section(out: &mut String, ds: &Dataset) {
             .cloned()
             .collect();
         let _ = writeln!(out, "{}", crate::calibrate::markdown(&rows));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::record::TrialEnd;
+
+    fn row(
+        e: Experiment,
+        system: SystemId,
+        set: SetId,
+        world: &'static str,
+        trial: u32,
+        t_s: f64,
+        collisions: u32,
+    ) -> StlRow {
+        StlRow {
+            experiment: e,
+            system,
+            set,
+            world,
+            trial,
+            seed: u64::from(trial),
+            layout_seed: 0,
+            set_digest: "-".into(),
+            end: if t_s >= 4000.0 {
+                TrialEnd::TimeCap
+            } else {
+                TrialEnd::Found
+            },
+            t_s,
+            collisions,
+            contacts: collisions,
+            cycles: (t_s / 0.192) as u64,
+            difference_rate: 0.2,
+            file: 0,
+        }
+    }
+
+    /// A small fixed data set: 4 trials per cell, SIE clearly best, SRL second, unseeded
+    /// worst, nine antigens no different.
+    pub(crate) fn fixed() -> Dataset {
+        let mut stl = Vec::new();
+        for e in [Experiment::Stl, Experiment::Nine] {
+            for (sys, set) in stl_rows(e) {
+                let (t, c) = match sys {
+                    SystemId::Sie => (500.0, 1),
+                    SystemId::Srl => (1200.0, 6),
+                    SystemId::Hdc => (1300.0, 2),
+                    _ => (2000.0, 40),
+                };
+                for w in STL_WORLDS {
+                    for i in 0..4u32 {
+                        let jitter = f64::from(i) * 10.0;
+                        let tt = if sys == SystemId::Url && i == 3 {
+                            4000.5
+                        } else {
+                            t + jitter
+                        };
+                        let cc = if sys == SystemId::Uie && i == 3 {
+                            150
+                        } else {
+                            c + i
+                        };
+                        stl.push(row(e, sys, set, w, i, tt, cc));
+                    }
+                }
+            }
+        }
+        Dataset {
+            meta: Meta {
+                base_seed: 1,
+                experiments: vec!["stl".into(), "nine".into()],
+                trials: 4,
+                repeats: 0,
+                seeds: BTreeMap::new(),
+                options: vec![],
+                seed_files: 1,
+                deviations: vec![],
+            },
+            stl,
+            acting: vec![],
+            calibration: vec![],
+            ltl: vec![],
+            history: vec![],
+            seeds_files: BTreeMap::new(),
+        }
+    }
+
+    #[test]
+    fn report_on_a_fixed_data_set() {
+        let ds = fixed();
+        let r = render(&ds);
+        // Table 8 row for SIE in world3: mean T = 515, C = 2.5, q = (515 + 20)/2 = 267.5.
+        assert!(
+            r.contains("| SIE | - | 4 | 2.5 (1.0) | 515 (562) | 268 (284) |"),
+            "{r}"
+        );
+        // UIE R1: one run with 150 collisions → capped at 100 and a collision failure.
+        assert!(
+            r.contains("| UIE | R1 | 25 (23) | 0 (17) | 25 (30) |"),
+            "{r}"
+        );
+        // URL R1: one run past 4000 s → a time failure.
+        assert!(
+            r.contains("| URL | R1 | 0 (43) | 25 (30) | 25 (57) |"),
+            "{r}"
+        );
+        assert!(
+            r.contains("* **H1** — seeded STL systems outperform unseeded ones: **supported**"),
+            "{r}"
+        );
+        assert!(r.contains("* **H2** — seeded systems with idiotypic effects outperform seeded RL-only systems: **supported**"), "{r}");
+        assert!(
+            r.contains("* **H3**") && r.contains("**supported**. SIE fails 0 % in world3"),
+            "{r}"
+        );
+        // Nine identical to eight: no significant difference anywhere → H4 not supported.
+        assert!(r.contains("* **H4** — task performance improves with nine antigens instead of eight: **not supported**"), "{r}");
+        assert!(r.contains("## Where our results differ from the paper's"));
+        // Deterministic.
+        assert_eq!(r, render(&ds));
+    }
+
+    #[test]
+    fn verdict_rule() {
+        let c = |a: f64, b: f64, p: f64| Comparison {
+            what: String::new(),
+            mean_a: a,
+            mean_b: b,
+            test: Some(TTest { t: 0.0, df: 1.0, p }),
+        };
+        assert_eq!(
+            Tally::of(&[c(1., 2., 0.001), c(1., 2., 0.5)]).verdict(),
+            Verdict::Supported
+        );
+        assert_eq!(
+            Tally::of(&[c(1., 2., 0.001), c(3., 2., 0.5), c(1., 2., 0.5)]).verdict(),
+            Verdict::PartlySupported
+        );
+        assert_eq!(
+            Tally::of(&[c(1., 2., 0.001), c(3., 2., 0.001)]).verdict(),
+            Verdict::NotSupported
+        );
+        assert_eq!(
+            Tally::of(&[c(1., 2., 0.5)]).verdict(),
+            Verdict::NotSupported
+        );
+        assert_eq!(Tally::of(&[]).verdict(), Verdict::NoData);
+    }
+
+    #[test]
+    fn table9_pairs_follow_the_paper() {
+        let p: Vec<String> = table9_pairs(Experiment::Stl)
+            .iter()
+            .map(|(a, sa, b, sb)| {
+                format!("{} {} {}", a.label(), b.label(), pair_set(*sa, *sb).label())
+            })
+            .collect();
+        let paper: Vec<String> = paper::TABLE9
+            .iter()
+            .map(|(a, b, s, _)| format!("{a} {b} {s}"))
+            .collect();
+        assert_eq!(p, paper);
+        assert_eq!(table9_pairs(Experiment::Nine).len(), 6);
     }
 }
