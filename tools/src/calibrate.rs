@@ -283,6 +283,14 @@ fn summarise(
     }
 }
 
+/// The (b, k3) and (k1, k2) of `cfg`, to mark on the maps.
+pub fn chosen_of(cfg: &Config) -> [(GridKind, f64, f64); 2] {
+    [
+        (GridKind::BK3, cfg.ais.b, cfg.ais.k3),
+        (GridKind::K1K2, cfg.ais.k1, cfg.ais.k2),
+    ]
+}
+
 /// Run every grid; returns the rows (per cell: one per world and `all`), in grid, row, column
 /// order. Trials run in parallel; the result does not depend on the thread count.
 pub fn run(p: &CalibrateParams, progress: bool) -> anyhow::Result<Vec<CellRow>> {
@@ -455,7 +463,8 @@ fn tick(v: f64) -> String {
     format!("{v}")
 }
 
-/// The heat maps of every grid in `rows`: mean per-run difference rate (band 15–25 % framed)
+/// The heat maps of every grid in `rows`: the difference rate pooled over steps (the
+/// calibration target; band 15–25 % framed)
 /// and mean ˢT, over all worlds; `chosen` (b, k3) / (k1, k2) gets a thick frame.
 pub fn write_maps(
     rows: &[CellRow],
@@ -479,8 +488,8 @@ pub fn write_maps(
                     ))
                 })
         };
-        let (rv, cv, m) = matrix(rows, kind, "all", |r| r.run_rate);
-        let title = format!("SIE idiotypic difference rate (mean of runs), {ry} x {cx}");
+        let (rv, cv, m) = matrix(rows, kind, "all", |r| r.pooled_rate);
+        let title = format!("SIE idiotypic difference rate (pooled over steps), {ry} x {cx}");
         let map = HeatMap {
             title: &title,
             x_label: cx,

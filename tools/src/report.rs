@@ -2016,8 +2016,9 @@ pub fn calibration_section(out: &mut String, ds: &Dataset) {
          approximately 20 %\" (§6.4) but published only the values (b = 100, k3 = 0, \
          k1 = 0.85, k2 = 1.10), not the map. Each cell below is a batch of SIE trials (the \
          sweep's SIE trial identities: the same layouts and controller seeds in every cell) with \
-         every other knob at its default; the band 15–25 % is framed in the rate maps and the \
-         default is framed thick. The data: `calibrate.csv` in this directory.\n"
+         every other knob at its default; the rate maps show the share of selections with \
+         α ≠ β pooled over steps (the calibration target), the band 15–25 % framed and the \
+         default framed thick. The data: `calibrate.csv` in this directory.\n"
     );
     for kind in [
         crate::calibrate::GridKind::BK3,

@@ -524,6 +524,11 @@ pub fn write_outputs(ds: &Dataset, out: &Path) -> anyhow::Result<()> {
 /// Write `report.md` and the plots of a (canonical) data set.
 pub fn write_report(ds: &Dataset, out: &Path) -> anyhow::Result<()> {
     write_atomic(&out.join(files::REPORT), render(ds).as_bytes())?;
+    if !ds.calibration.is_empty() {
+        // the maps mark the built-in defaults (what the report's calibration section names)
+        let chosen = crate::calibrate::chosen_of(&Config::default());
+        crate::calibrate::write_maps(&ds.calibration, &chosen, out)?;
+    }
     crate::plots::write_all(ds, out)
 }
 

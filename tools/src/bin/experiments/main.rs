@@ -201,10 +201,7 @@ fn calibrate_cmd(a: CalibrateArgs) -> anyhow::Result<()> {
         .with_context(|| format!("cannot create {}", a.out.display()))?;
     let rows = calibrate::run(&p, !a.quiet)?;
     calibrate::write_csv(&rows, &a.out)?;
-    let chosen = [
-        (GridKind::BK3, config.ais.b, config.ais.k3),
-        (GridKind::K1K2, config.ais.k1, config.ais.k2),
-    ];
+    let chosen = calibrate::chosen_of(&config);
     let maps = calibrate::write_maps(&rows, &chosen, &a.out)?;
     let cells = rows
         .iter()
