@@ -185,7 +185,6 @@ pub fn evolve_stl_seeds(
     };
     let world = World::builtin("world1").context("world world1")?;
     let problem = LtlProblem::new("world1", world, eval, LimitsKind::Stl, params.knobs.clone());
-    let start = Instant::now();
     let evolved = evolve_until_target(
         base,
         attempts,
@@ -208,7 +207,7 @@ pub fn evolve_stl_seeds(
             seeds_key(e, file_index)
         )
     })?;
-    let wall = start.elapsed().as_secs_f64();
+    // (No wall time in the origin: it goes into meta.json, which shards must agree on.)
     let n = evolved.attempts.len();
     let file = seeding::seeds_file(&evolved.result, &problem, evolved.attempts);
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
@@ -216,7 +215,7 @@ pub fn evolve_stl_seeds(
     file.save(&path).map_err(|e| anyhow::anyhow!("{e}"))?;
     Ok(SeedsSource {
         origin: format!(
-            "evolved by `experiments run` (GA world1 5x10 --limits stl, {n} attempt(s), the last {} generations, {wall:.1} s wall), saved as {}",
+            "evolved by `experiments run` (GA world1 5x10 --limits stl, {n} attempt(s), the last {} generations), saved as {}",
             file.generations,
             path.file_name()
                 .map(|s| s.to_string_lossy().into_owned())

@@ -479,9 +479,12 @@ fn seed_files_section(out: &mut String, ds: &Dataset) {
     let caps = Caps::default();
     let _ = writeln!(
         out,
-        "## Per seeds file ({files} independent GA runs per experiment)
-
-         SIE and SRL ran every trial on each of the {files} seeds files of an experiment (each          evolved by its own §6.4 GA, re-run until ᴸT < 500 and ᴸC < 25); the unseeded systems          and HDC ran once. The tables and verdicts above pool the files (the seeded cells hold          {files} × the trials); here each file on its own. Cell: mean ˢT s / ˢC / ˢq, and          failures (of the cell's trials).\n"
+        "## Per seeds file ({files} independent GA runs per experiment)\n\n\
+         SIE and SRL ran every trial on each of the {files} seeds files of an experiment (each \
+         evolved by its own §6.4 GA, re-run until ᴸT < 500 and ᴸC < 25); the unseeded systems \
+         and HDC ran once. The tables and verdicts above pool the files (the seeded cells hold \
+         {files} × the trials); here each file on its own. Cell: mean ˢT s / ˢC / ˢq, and \
+         failures (of the cell's trials).\n"
     );
     for e in [Experiment::Stl, Experiment::Nine] {
         if !ds.stl.iter().any(|r| r.experiment == e && seeded(r)) {
@@ -808,8 +811,10 @@ fn ltl_diagnostics(out: &mut String, ds: &Dataset, world: &str) {
         "* **Generations.** Single populations stop after {:.1} generations on average ({}), \
          five populations after {:.1} ({}). A single population's assessed robots are its five \
          best out of 25–50 single noisy runs, so their mean ᴸT and ᴸC meet a Table 3 criterion \
-         within a few generations; the five populations' are one best per population of 5–10, \
-         a smaller pick, so they need more generations to meet the same thresholds.",
+         within a few generations. The five populations' are one best per population of 5–10 (a \
+         smaller pick, and a population that has not yet reached the finish line keeps the mean \
+         high), so they rarely meet rows 1 or 3 and most end by row 4 (`stalled`: g > 15 and \
+         a small |Δf|).",
         mean(&single.2),
         reason_counts(&rows, true),
         mean(&five.2),
@@ -818,12 +823,14 @@ fn ltl_diagnostics(out: &mut String, ds: &Dataset, world: &str) {
     let _ = writeln!(
         out,
         "* **ᴸq.** Assessed, single populations average {:.0} and five populations {:.0} (paper: \
-         five populations better in World 1). Among the same robots the five best of one pool \
+         five populations better, significantly so in World 1). Among the same robots the five best of one pool \
          can never average worse than one best from each of five sub-pools, so with one run per \
          evaluation the single population's assessed ᴸq is the more optimistic. Re-run on fresh \
          seeds the chosen robots give {:.0} (single) and {:.0} (five): the selection luck is \
          {:.0} % of the single populations' re-run ᴸq and {:.0} % of the five populations'. \
-         The paper's single populations average ᴸq = {paper_single:.0} and its five \
+         On fresh runs the five populations are still worse, by {:.0} % instead of {:.0} %: the \
+         assessment explains part of the gap, the rest is the small populations' weaker \
+         robots. The paper's single populations average ᴸq = {paper_single:.0} and its five \
          populations {paper_five:.0} here; our re-run single-population value is {}.",
         mean(&single.0),
         mean(&five.0),
@@ -831,6 +838,8 @@ fn ltl_diagnostics(out: &mut String, ds: &Dataset, world: &str) {
         mean(&five.1),
         100.0 * (1.0 - mean(&single.0) / mean(&single.1)),
         100.0 * (1.0 - mean(&five.0) / mean(&five.1)),
+        100.0 * (mean(&five.1) / mean(&single.1) - 1.0),
+        100.0 * (mean(&five.0) / mean(&single.0) - 1.0),
         if (mean(&single.1) - paper_single).abs() < (mean(&single.0) - paper_single).abs() {
             "closer to the paper's than our assessed one"
         } else {
