@@ -330,7 +330,18 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
             }
         }
     };
-    let save_attempts = |a: &[GaAttempt]| write_json_atomic(&attempts_path, &a);
+    // After a missed attempt: record it, and drop its checkpoint so that a resume after a
+    // kill starts the next attempt afresh.
+    let save_attempts = |a: &[GaAttempt]| {
+        write_json_atomic(&attempts_path, &a)?;
+        if cp_path.exists() {
+            std::fs::remove_file(&cp_path).map_err(|e| GaError::Checkpoint {
+                path: cp_path.display().to_string(),
+                why: format!("cannot remove after a missed attempt: {e}"),
+            })?;
+        }
+        Ok(())
+    };
     let evolved = if require {
         evolve_until_target(args.seed, max_attempts, done, run_one, save_attempts)
     } else {
@@ -344,7 +355,13 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
     let evolved = match evolved {
         Ok(e) => e,
         Err(_) if halted => return Ok(ExitCode::from(3)),
-        Err(e) => return Err(anyhow::anyhow!("{e}")),
+        Err(e) => {
+            // Nothing left to resume: every attempt ran.
+            if matches!(e, GaError::TargetNotMet { .. }) && attempts_path.exists() {
+                let _ = std::fs::remove_file(&attempts_path);
+            }
+            return Err(anyhow::anyhow!("{e}"));
+        }
     };
     let result = &evolved.result;
     let seeds = seeding::seeds_file(result, &problem, evolved.attempts.clone());
