@@ -162,6 +162,41 @@ fn stl_rule_fails_when_no_attempt_meets_the_target() {
 }
 
 #[test]
+fn stl_attempts_resume_after_a_kill() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let args = [
+        "--population",
+        "5",
+        "--max-generations",
+        "2",
+        "--limits",
+        "stl",
+        "--attempts",
+        "3",
+    ];
+    let (c, whole) = evolve(d, "whole.json", &args);
+    assert_ne!(c, 0, "{whole}");
+    // killed after every first generation, of every attempt, and resumed
+    let halted = [&args[..], &["--halt-after", "1"]].concat();
+    let (c, t) = evolve(d, "part.json", &halted);
+    assert_eq!(c, 3, "{t}");
+    let resumed = [&halted[..], &["--resume"]].concat();
+    let mut last = String::new();
+    for _ in 0..3 {
+        let (c, t) = evolve(d, "part.json", &resumed);
+        last = t;
+        if c != 3 {
+            break;
+        }
+    }
+    let line = |t: &str| t.lines().last().unwrap_or_default().to_string();
+    assert!(whole.contains("in 3 attempt(s)"), "{whole}");
+    assert_eq!(line(&last), line(&whole));
+    assert!(!d.join("part.json.checkpoint.json.attempts.json").exists());
+}
+
+#[test]
 fn nine_antigens_and_bad_arguments() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
