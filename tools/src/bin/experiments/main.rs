@@ -2,7 +2,8 @@
 //!
 //! ```text
 //! experiments run [--only ltl|stl|nine]... [--trials N] [--repeats N] [--seed N]
-//!                 [--shard K/N] [--seeds FILE] [--seeds-nine FILE] [--threads N] --out DIR
+//!                 [--seed-files K] [--attempts N] [--shard K/N] [--seeds FILE]...
+//!                 [--seeds-nine FILE]... [--threads N] --out DIR
 //! experiments merge DIR... --out DIR
 //! experiments report DIR
 //! ```
