@@ -3,12 +3,12 @@
 //! ```text
 //! experiments run [--only ltl|stl|nine]... [--trials N] [--repeats N] [--seed N]
 //!                 [--seed-files K] [--attempts N] [--shard K/N] [--seeds FILE]...
-//!                 [--seeds-nine FILE]... [--threads N] --out DIR
+//!                 [--seeds-nine FILE]... [--camera-range M] [--threads N] --out DIR
 //! experiments merge DIR... --out DIR
 //! experiments report DIR
-//! experiments calibrate --seeds FILE [--grid b_k3,k1_k2] [--b ..] [--k3 ..] [--k1 ..] [--k2 ..]
+//! experiments calibrate --seeds FILE... [--grid b_k3,k1_k2] [--b ..] [--k3 ..] [--k1 ..] [--k2 ..]
 //!                       [--trials N] [--seed N] [--config FILE] --out DIR
-//! experiments trace --system SIE --world world3 --trial N [--set R1] [--seed N]
+//! experiments trace --system SIE --world world3 --trial N [--set R1] [--seed N] [--file K]
 //!                   [--seeds FILE] [--config FILE] --out FILE.csv
 //! ```
 //!
