@@ -14,8 +14,10 @@
 //! stimulation `ε_im = k1 Σ_j (1 − P_ij) I_nj C_ij C_nj` (eq 9), suppression
 //! `δ_im = k2 Σ_j P_nj I_ij C_ij C_nj` (eq 10), `(S_im)_2 = P_im + ε_im − δ_im` (eq 11), clones
 //! `N_im ← b (S_im)_2 + N_im (1 − k3)` (eq 7, floored at 0), all `C` recomputed (eq 8), and
-//! β = argmax_i `λ_im = C_im (S_im)_2` (eq 12). b = 100, k1 = 0.85, k2 = 1.10, k3 = 0.
-//! Ties go to the lowest set index. Without idiotypic effects β = α.
+//! β = argmax_i `λ_im = C_im (S_im)_2` (eq 12). b = 100, k1 = 0.85, k2 = 1.10 as in §6.4;
+//! the death rate k3 is calibrated (see [`AisConfig::k3`]); the paper's literal k3 = 0 is
+//! `config/paper-literal.toml`. α's own set is left out of eqs 9–10 (§5.2, "the other
+//! antibodies"). Ties go to the lowest set index. Without idiotypic effects β = α.
 //!
 //! Learning (§5.3): the antibody that acted is scored, `P ← clamp(P + score)`, then eq 6
 //! rescales its antigen's column back to its initial mean `σ_j0` and clamps again (skipped
@@ -34,7 +36,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::antibody::{Antibody, AntibodyLimits, LimitsKind};
 use crate::antigen::AntigenScheme;
-use crate::seeds::SeedsFile;
+use crate::seeds::{Eq4Params, SeedingConfig, SeedsFile};
 
 /// The four STL systems of §6.4.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -105,13 +107,21 @@ pub struct AisConfig {
     pub k1: f64,
     /// k2 of eq 10, suppression (1.10).
     pub k2: f64,
-    /// k3 of eq 7, death rate (0).
+    /// k3 of eq 7, the clone death rate. **Deviates from the paper**: §6.4 states k3 = 0,
+    /// chosen with b, k1, k2 "to yield a mean idiotypic difference rate of approximately
+    /// 20 %". With k3 = 0, eq 7 makes N a running sum of use and SIE's share of selections
+    /// with α ≠ β (pooled over steps) is 9–12 % in our simulator; the default 0.03 (clones
+    /// relax towards `b S₂ / k3`) is the smallest change of one constant that brings it to
+    /// 16–22 % in world3, world4 and pen (`experiments calibrate`, docs/stl.md). Paper: 0.
     pub k3: f64,
     /// Floor clone counts at `clone_floor` (docs/algorithm.md §6.2: floor at 0).
     pub clone_floor_enabled: bool,
     /// The clone floor (0).
     pub clone_floor: f64,
-    /// Include the antibody's own set `i = n` in eqs 9, 10 (docs/algorithm.md §10 #10: yes).
+    /// Include the first-stage winner's own set `i = n` in eqs 9, 10. The paper (§5.2)
+    /// compares α's idiotope "with the paratopes of the other antibodies" and its paratope
+    /// "with the idiotopes of the others", so the default is `false`: for α, ε = δ = 0 and
+    /// `(S_nm)_2 = P_nm`. `true` lets α stimulate itself by up to `k1·C²` (β = α almost always).
     pub self_interaction: bool,
     /// Lowest P (§5.3: 0).
     pub p_min: f64,
@@ -129,6 +139,8 @@ pub struct AisConfig {
     pub penalty_rl: f64,
     /// Unseeded systems replace antibodies with P below this (§5.3: 0.1).
     pub replace_below: f64,
+    /// How a seeds file becomes the initial P (eqs 3, 4; `[ais.seeding]`).
+    pub seeding: SeedingConfig,
 }
 
 impl Default for AisConfig {
@@ -145,10 +157,10 @@ impl Default for AisConfig {
             b: 100.0,
             k1: 0.85,
             k2: 1.10,
-            k3: 0.0,
+            k3: 0.03,
             clone_floor_enabled: true,
             clone_floor: 0.0,
-            self_interaction: true,
+            self_interaction: false,
             p_min: 0.0,
             p_max: 1.0,
             rescale: true,
@@ -157,6 +169,7 @@ impl Default for AisConfig {
             penalty_idiotypic: 0.5,
             penalty_rl: 1.0,
             replace_below: 0.1,
+            seeding: SeedingConfig::default(),
         }
     }
 }
@@ -270,7 +283,24 @@ impl AisConfig {
                 ));
             }
         }
+        if !(self.seeding.p_floor.is_finite() && self.seeding.p_floor >= 0.0) {
+            return Err(format!(
+                "ais.seeding.p_floor = {} must be a finite number ≥ 0",
+                self.seeding.p_floor
+            ));
+        }
         Ok(())
+    }
+
+    /// The constants of eqs 3 and 4 for [`SeedsFile::initial_paratope`].
+    pub fn eq4(&self) -> Eq4Params {
+        Eq4Params {
+            rho: self.rho,
+            phi: self.phi,
+            p_min: self.p_min,
+            p_max: self.p_max,
+            random_p: (self.random_p_min, self.random_p_max),
+        }
     }
 
     /// The penalty of §5.3 for `system`.
@@ -505,9 +535,10 @@ impl IdiotypicNetwork {
         Self::from_parts(cfg, system, scheme, limits_kind, antibodies, p, rng)
     }
 
-    /// A seeded network (§5.1): the sets of `seeds`, `P_ij = clamp(E_ij μ_i / φ)` (eqs 3, 4)
-    /// with `μ` from `f_i = T_i + ρ C_i`; a null antibody becomes a random one (within
-    /// `limits_kind`) with P ~ U[random_p_min, random_p_max] (docs/algorithm.md §5.4 item 6).
+    /// A seeded network (§5.1): the sets of `seeds`, P from eqs 3, 4 as `cfg.seeding` says
+    /// ([`SeedsFile::initial_paratope`]: ties broken by `E μ`, E or at random, never by set
+    /// index); a null antibody becomes a random one (within `limits_kind`) with
+    /// P ~ U[random_p_min, random_p_max] (docs/algorithm.md §5.4 item 6).
     pub fn seeded<R: Rng + ?Sized>(
         cfg: AisConfig,
         system: System,
@@ -521,29 +552,21 @@ impl IdiotypicNetwork {
             .map_err(|e| AisError::Seeds(e.to_string()))?;
         let scheme = seeds.antigens;
         let (v, y) = (seeds.sets.len(), scheme.count());
-        let f: Vec<f64> = seeds
-            .sets
-            .iter()
-            .map(|s| s.t + cfg.rho * f64::from(s.c))
-            .collect();
-        if let Some((i, x)) = f.iter().enumerate().find(|(_, x)| x.is_nan() || **x <= 0.0) {
-            return Err(AisError::Seeds(format!(
-                "sets[{i}]: absolute fitness T + ρC = {x} must be > 0 for eq 3"
-            )));
-        }
-        let mu = relative_fitness(&f);
+        let seeded_p = seeds
+            .initial_paratope(&cfg.eq4(), &cfg.seeding, rng)
+            .map_err(|e| AisError::Seeds(e.to_string()))?;
         let limits = limits_kind.limits();
         let mut antibodies = Vec::with_capacity(v);
         let mut p = DMatrix::zeros(v, y);
         for (i, set) in seeds.sets.iter().enumerate() {
             let mut row = Vec::with_capacity(y);
             for (j, a) in set.antibodies.iter().enumerate() {
-                match a {
-                    Some(a) => {
+                match (a, seeded_p[i][j]) {
+                    (Some(a), Some(sp)) => {
                         row.push(a.antibody);
-                        p[(i, j)] = (a.e * mu[i] / cfg.phi).clamp(cfg.p_min, cfg.p_max);
+                        p[(i, j)] = sp.p;
                     }
-                    None => {
+                    _ => {
                         row.push(Antibody::random(&limits, rng));
                         p[(i, j)] = random_p(&cfg, rng);
                     }
@@ -1011,7 +1034,10 @@ mod tests {
             })
             .collect();
         let mut net = IdiotypicNetwork::from_parts(
-            AisConfig::default(),
+            AisConfig {
+                k3: 0.0,
+                ..AisConfig::default()
+            },
             System::Sie,
             AntigenScheme::Eight,
             LimitsKind::Table2,

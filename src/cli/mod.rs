@@ -4,5 +4,6 @@ pub mod check;
 pub mod evolve;
 pub mod logging;
 pub mod run;
+pub mod seeds;
 pub mod sim;
 pub mod virtual_robot;

@@ -301,6 +301,7 @@ mod tests {
                         contacts: 0,
                         cycles: (t_s / 0.192) as u64,
                         difference_rate: 0.1,
+                        file: 1,
                     });
                 }
             }
@@ -313,11 +314,15 @@ mod tests {
                 repeats: 0,
                 seeds: Default::default(),
                 options: vec![],
+                seed_files: 1,
+                deviations: vec![],
             },
             stl,
             ltl: vec![],
             history: vec![],
             seeds_files: Default::default(),
+            acting: vec![],
+            calibration: vec![],
         }
     }
 

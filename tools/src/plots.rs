@@ -22,6 +22,7 @@ fn system_colour(s: SystemId, set: SetId) -> RGBColor {
         (SystemId::Url, SetId::R2) => RGBColor(240, 120, 120),
         (SystemId::Url, _) => RGBColor(214, 39, 40),
         (SystemId::Hdc, _) => RGBColor(127, 127, 127),
+        (SystemId::HdcTrack, _) => RGBColor(190, 190, 190),
     }
 }
 
@@ -32,7 +33,8 @@ fn system_meaning(s: SystemId) -> &'static str {
         SystemId::Srl => "SRL seeded, RL only",
         SystemId::Uie => "UIE unseeded, idiotypic",
         SystemId::Url => "URL unseeded, RL only",
-        SystemId::Hdc => "HDC hand-designed",
+        SystemId::Hdc => "HDC hand-designed (the paper's: wander only)",
+        SystemId::HdcTrack => "HDC-T hand-designed, tracks the target",
     }
 }
 

@@ -35,6 +35,42 @@ pub struct Meta {
     /// `--seeds FILE`, `--stop-at-collision-cap`), as given.
     #[serde(default)]
     pub options: Vec<String>,
+    /// Seeds files per STL experiment (`--seed-files`; 1 in data sets made before).
+    #[serde(default = "one_file")]
+    pub seed_files: u8,
+    /// The STL constants of this run that differ from the paper's text (§5.2, §6.4, §3), as
+    /// `key = value (paper: value)`; empty = the paper's literal constants.
+    #[serde(default)]
+    pub deviations: Vec<String>,
+}
+
+fn one_file() -> u8 {
+    1
+}
+
+/// The STL constants of `cfg` that differ from the paper's text: eq 7's b and k3, eqs 9–10's
+/// k1 and k2 (§6.4), the self-interaction of eqs 9–10 (§5.2) and the HDC's target tracking (§3).
+pub fn paper_deviations(cfg: &epuckd::config::Config) -> Vec<String> {
+    let mut out = Vec::new();
+    for (k, v, p) in [
+        ("ais.b", cfg.ais.b, 100.0),
+        ("ais.k1", cfg.ais.k1, 0.85),
+        ("ais.k2", cfg.ais.k2, 1.10),
+        ("ais.k3", cfg.ais.k3, 0.0),
+    ] {
+        if v != p {
+            out.push(format!("{k} = {v} (paper §6.4: {p})"));
+        }
+    }
+    if cfg.ais.self_interaction {
+        out.push(
+            "ais.self_interaction = true (paper §5.2: α against the other antibodies only)".into(),
+        );
+    }
+    if cfg.hdc.track_target {
+        out.push("hdc.track_target = true (paper §3: the HDC only wanders)".into());
+    }
+    out
 }
 
 impl Meta {
@@ -51,8 +87,8 @@ impl Meta {
             opts.push_str(o);
         }
         format!(
-            "cargo run --release -p epuck-tools --bin experiments -- run{only} --trials {} --repeats {} --seed {}{opts} --out DIR",
-            self.trials, self.repeats, self.base_seed
+            "cargo run --release -p epuck-tools --bin experiments -- run{only} --trials {} --repeats {} --seed {} --seed-files {}{opts} --out DIR",
+            self.trials, self.repeats, self.base_seed, self.seed_files
         )
     }
 }
@@ -64,6 +100,10 @@ pub struct Dataset {
     pub meta: Meta,
     /// STL trials (eight and nine antigens), canonical order.
     pub stl: Vec<StlRow>,
+    /// What each STL trial's controller did (may be empty for older data sets).
+    pub acting: Vec<crate::record::ActingRow>,
+    /// The `experiments calibrate` grids found in the directory (`calibrate.csv`), if any.
+    pub calibration: Vec<crate::calibrate::CellRow>,
     /// LTL GA runs, canonical order.
     pub ltl: Vec<LtlRow>,
     /// GA generations, canonical order.
@@ -382,6 +422,22 @@ pub fn render(ds: &Dataset) -> String {
             .count(),
         ds.ltl.len()
     );
+    if m.deviations.is_empty() {
+        let _ = writeln!(
+            out,
+            "Constants: the paper's literal ones (§6.4: b = 100, k3 = 0, k1 = 0.85, k2 = 1.10; \
+             §5.2: no idiotypic self-interaction; §3: the HDC only wanders).\n"
+        );
+    } else {
+        let _ = writeln!(
+            out,
+            "Constants that deviate from the paper's text in this run: {}. k3 is calibrated to \
+             the ≈ 20 % idiotypic difference rate the paper tuned its constants for (see the \
+             calibration section when present, and docs/stl.md); `--config \
+             config/paper-literal.toml` runs the literal constants.\n",
+            m.deviations.join("; ")
+        );
+    }
     if !m.seeds.is_empty() {
         let _ = writeln!(out, "Behaviour sets of the seeded systems:\n");
         for (k, v) in &m.seeds {
@@ -393,6 +449,9 @@ pub fn render(ds: &Dataset) -> String {
                      ᴸT = {:.0} s, ᴸC = {:.1} (§6.4 target: ᴸT < 500 and ᴸC < 25).",
                     n.stop_reason, n.generations, n.t, n.c
                 );
+            }
+            if let Some(f) = ds.seeds_files.get(k) {
+                seeds_start(&mut out, f);
             }
         }
         let _ = writeln!(out);
@@ -428,13 +487,184 @@ pub fn render(ds: &Dataset) -> String {
     }
     if ds.stl.iter().any(|r| r.experiment == Experiment::Stl) {
         stl_section(&mut out, ds, Experiment::Stl);
+        acting_section(&mut out, ds, Experiment::Stl);
     }
+    calibration_section(&mut out, ds);
     if ds.stl.iter().any(|r| r.experiment == Experiment::Nine) {
         stl_section(&mut out, ds, Experiment::Nine);
         nine_vs_eight(&mut out, ds);
     }
+    seed_files_section(&mut out, ds);
     differences(&mut out, ds);
     out
+}
+
+fn seeded(r: &StlRow) -> bool {
+    matches!(r.system, SystemId::Sie | SystemId::Srl)
+}
+
+/// The data set with the seeded systems' trials on seeds file `k` only (the other systems'
+/// trials unchanged).
+fn only_file(ds: &Dataset, k: u8) -> Dataset {
+    let mut d = ds.clone();
+    d.stl.retain(|r| !seeded(r) || r.file == k);
+    d.seeds_files
+        .retain(|key, _| crate::plan::parse_seeds_key(key).is_some_and(|(_, f)| f == k));
+    d
+}
+
+/// Per seeds file: the seeded systems' Tables 8 and 10 cells (mean ˢT / ˢC / ˢq, failures) on
+/// each file, and H2 / H4 decided on each file alone; the tables and verdicts above pool
+/// every file.
+fn seed_files_section(out: &mut String, ds: &Dataset) {
+    let files = ds
+        .stl
+        .iter()
+        .filter(|r| seeded(r))
+        .map(|r| r.file)
+        .max()
+        .map_or(0, |k| k + 1);
+    if files < 2 {
+        return;
+    }
+    let caps = Caps::default();
+    let _ = writeln!(
+        out,
+        "## Per seeds file ({files} independent GA runs per experiment)\n\n\
+         SIE and SRL ran every trial on each of the {files} seeds files of an experiment (each \
+         evolved by its own §6.4 GA, re-run until ᴸT < 500 and ᴸC < 25); the unseeded systems \
+         and HDC ran once. The tables and verdicts above pool the files (the seeded cells hold \
+         {files} × the trials); here each file on its own. Cell: mean ˢT s / ˢC / ˢq, and \
+         failures (of the cell's trials).\n"
+    );
+    for e in [Experiment::Stl, Experiment::Nine] {
+        if !ds.stl.iter().any(|r| r.experiment == e && seeded(r)) {
+            continue;
+        }
+        let _ = writeln!(
+            out,
+            "### {} antigens\n\n| file | GA seed (attempts) | system | {} |\n|---|---|---|{}",
+            if e == Experiment::Nine {
+                "Nine"
+            } else {
+                "Eight"
+            },
+            STL_WORLDS.join(" | "),
+            "---|".repeat(STL_WORLDS.len())
+        );
+        for k in 0..files {
+            let key = crate::plan::seeds_key(e, k);
+            let ga = ds.seeds_files.get(&key).map_or("–".to_string(), |f| {
+                format!("{} ({})", f.rng_seed, f.attempts.len().max(1))
+            });
+            for sys in [SystemId::Sie, SystemId::Srl] {
+                let mut cells = Vec::new();
+                for w in STL_WORLDS {
+                    let rows: Vec<&StlRow> = cell_rows(&ds.stl, e, sys, SetId::None, w)
+                        .into_iter()
+                        .filter(|r| r.file == k)
+                        .collect();
+                    if rows.is_empty() {
+                        cells.push("–".to_string());
+                        continue;
+                    }
+                    let n = rows.len() as f64;
+                    let t = rows.iter().map(|r| r.t_capped(&caps)).sum::<f64>() / n;
+                    let c = rows
+                        .iter()
+                        .map(|r| f64::from(r.c_capped(&caps)))
+                        .sum::<f64>()
+                        / n;
+                    let q = rows.iter().map(|r| r.q(&caps)).sum::<f64>() / n;
+                    let f = rows.iter().filter(|r| r.failed(&caps)).count();
+                    cells.push(format!("{t:.0} / {c:.1} / {q:.0}, {f}"));
+                }
+                let _ = writeln!(
+                    out,
+                    "| {} | {ga} | {} | {} |",
+                    k + 1,
+                    sys.label(),
+                    cells.join(" | ")
+                );
+            }
+        }
+        let _ = writeln!(out);
+    }
+    let _ = writeln!(
+        out,
+        "Verdicts per seeds file (H4 pairs eight-antigen file k with nine-antigen file k):\n\n| file | H2 | H4 |\n|---|---|---|"
+    );
+    let pick = |v: &[(&'static str, &'static str, Verdict, String)], h: &str| {
+        v.iter()
+            .find(|x| x.0 == h)
+            .map_or("–".to_string(), |x| x.2.label().to_string())
+    };
+    let mut tally: BTreeMap<&str, Vec<String>> = BTreeMap::new();
+    for k in 0..files {
+        let v = verdicts(&only_file(ds, k));
+        let (h2, h4) = (pick(&v, "H2"), pick(&v, "H4"));
+        tally.entry("H2").or_default().push(h2.clone());
+        tally.entry("H4").or_default().push(h4.clone());
+        let _ = writeln!(out, "| {} | {h2} | {h4} |", k + 1);
+    }
+    let all = verdicts(ds);
+    let _ = writeln!(
+        out,
+        "| all files pooled | {} | {} |\n",
+        pick(&all, "H2"),
+        pick(&all, "H4")
+    );
+    for (h, list) in &tally {
+        let mut counts: BTreeMap<&str, usize> = BTreeMap::new();
+        for x in list {
+            *counts.entry(x.as_str()).or_default() += 1;
+        }
+        let summary: Vec<String> = counts.iter().map(|(k, n)| format!("{k} on {n}")).collect();
+        let _ = writeln!(out, "* {h} over the {files} files: {}.", summary.join(", "));
+    }
+    let _ = writeln!(out);
+}
+
+/// The GA attempts recorded in a seeds file and, per antigen, the antibody the seeded
+/// systems start with and its P (eqs 3, 4 with the default `[ais]` / `[ais.seeding]`).
+pub fn seeds_start(out: &mut String, f: &epuckd::seeds::SeedsFile) {
+    use rand::SeedableRng;
+    if !f.attempts.is_empty() {
+        let list: Vec<String> = f
+            .attempts
+            .iter()
+            .map(|a| {
+                format!(
+                    "seed {} → {} generations, `{}`, ᴸT = {:.0} s, ᴸC = {:.1}{}",
+                    a.seed,
+                    a.generations,
+                    a.stop_reason,
+                    a.t,
+                    a.c,
+                    if a.met { " (met)" } else { "" }
+                )
+            })
+            .collect();
+        let _ = writeln!(
+            out,
+            "  — GA attempts ({}): {}.",
+            f.attempts.len(),
+            list.join("; ")
+        );
+    }
+    let ais = epuckd::config::Config::default().ais;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+    if let Ok(t) = f.starting_table(&ais.eq4(), &ais.seeding, &mut rng) {
+        let _ = writeln!(
+            out,
+            "\n  What each antigen starts with (`epuckd seeds show`; a \"random\" row differs \
+             from trial to trial):\n"
+        );
+        for line in t.lines() {
+            let _ = writeln!(out, "  {line}");
+        }
+        let _ = writeln!(out);
+    }
 }
 
 fn ltl_values(ds: &Dataset, world: &str, scheme: Scheme, f: fn(&LtlRow) -> f64) -> Vec<f64> {
@@ -540,6 +770,7 @@ fn ltl_section(out: &mut String, ds: &Dataset) {
             let _ = writeln!(out, "| {single} | {multi} | {} |", cells.join(" | "));
         }
         let _ = writeln!(out);
+        ltl_diagnostics(out, ds, world);
         let _ = writeln!(
             out,
             "![GA convergence, {world}](ga_convergence_{world}.png)\n\n*Figure: best (solid) and \
@@ -548,6 +779,130 @@ fn ltl_section(out: &mut String, ds: &Dataset) {
              better.*\n"
         );
     }
+}
+
+/// `reason n, …` over the runs of single (or five) population schemes.
+fn reason_counts(rows: &[&LtlRow], single: bool) -> String {
+    let mut m: BTreeMap<&str, usize> = BTreeMap::new();
+    for r in rows
+        .iter()
+        .filter(|r| (r.scheme.populations == 1) == single)
+    {
+        *m.entry(r.stop_reason.as_str()).or_default() += 1;
+    }
+    let v: Vec<String> = m.iter().map(|(k, n)| format!("{k} {n}")).collect();
+    v.join(", ")
+}
+
+/// Why Tables 6 and 7 come out as they do in `world`: how each scheme's GA stopped, and ᴸq
+/// of the chosen robots re-run on fresh seeds beside the ᴸq that selected them; then a
+/// paragraph per Table 7 direction that differs from the paper, with those numbers.
+fn ltl_diagnostics(out: &mut String, ds: &Dataset, world: &str) {
+    let rows: Vec<&LtlRow> = ds.ltl.iter().filter(|r| r.world == world).collect();
+    if rows.is_empty() || rows.iter().all(|r| r.stop_reason.is_empty()) {
+        return;
+    }
+    let _ = writeln!(
+        out,
+        "#### Why, {world}: stop reasons and ᴸq on fresh runs\n\nᴸq (assessed) is the one the GA \
+         stopped on: the mean of the five fittest of a single population, or of the single \
+         fittest of each of the five populations (§4.2, Table 3), each from one evaluation run. \
+         ᴸq (re-run) evaluates the same chosen robots {} more times each on fresh seeds.\n\n\
+         | Scheme | stop reasons | generations | ᴸq assessed | ᴸq re-run | re-run / assessed |\n\
+         |---|---|---|---|---|---|",
+        crate::ltl::RERUNS
+    );
+    // single population? → (ᴸq assessed, ᴸq re-run, generations) of every run
+    type Columns = (Vec<f64>, Vec<f64>, Vec<f64>);
+    let mut by: BTreeMap<bool, Columns> = BTreeMap::new();
+    for scheme in Scheme::TABLE6 {
+        let sr: Vec<&&LtlRow> = rows.iter().filter(|r| r.scheme == scheme).collect();
+        if sr.is_empty() {
+            continue;
+        }
+        let mut reasons: BTreeMap<&str, usize> = BTreeMap::new();
+        for r in &sr {
+            *reasons.entry(r.stop_reason.as_str()).or_default() += 1;
+        }
+        let reasons: Vec<String> = reasons.iter().map(|(k, n)| format!("{k} {n}")).collect();
+        let a: Vec<f64> = sr.iter().map(|r| r.lq).collect();
+        let b: Vec<f64> = sr.iter().map(|r| r.lq_rerun).collect();
+        let g: Vec<f64> = sr.iter().map(|r| f64::from(r.generations)).collect();
+        let e = by.entry(scheme.populations == 1).or_default();
+        e.0.extend(&a);
+        e.1.extend(&b);
+        e.2.extend(&g);
+        let _ = writeln!(
+            out,
+            "| {} | {} | {:.1} | {:.0} | {:.0} | {:.2} |",
+            scheme.label(),
+            reasons.join(", "),
+            mean(&g),
+            mean(&a),
+            mean(&b),
+            mean(&b) / mean(&a)
+        );
+    }
+    let _ = writeln!(out);
+    let (Some(single), Some(five)) = (by.get(&true), by.get(&false)) else {
+        return;
+    };
+    let w2 = world == "world2";
+    let paper_of = |single: bool| {
+        let v: Vec<f64> = paper::TABLE6
+            .iter()
+            .filter(|(label, _, _)| label.contains('x') != single)
+            .map(|(_, a, b)| if w2 { b.lq } else { a.lq })
+            .collect();
+        mean(&v)
+    };
+    let (paper_single, paper_five) = (paper_of(true), paper_of(false));
+    let _ = writeln!(
+        out,
+        "* **Generations.** Single populations stop after {:.1} generations on average ({}), \
+         five populations after {:.1} ({}). A single population's assessed robots are its five \
+         best out of 25–50 single noisy runs, so their mean ᴸT and ᴸC meet a Table 3 criterion \
+         within a few generations. The five populations' are one best per population of 5–10 (a \
+         smaller pick, and a population that has not yet reached the finish line keeps the mean \
+         high), so they rarely meet rows 1 or 3 and most end by row 4 (`stalled`: g > 15 and \
+         a small |Δf|).",
+        mean(&single.2),
+        reason_counts(&rows, true),
+        mean(&five.2),
+        reason_counts(&rows, false)
+    );
+    let _ = writeln!(
+        out,
+        "* **ᴸq.** Assessed, single populations average {:.0} and five populations {:.0} (paper: \
+         five populations better, significantly so in World 1). Among the same robots the five best of one pool \
+         can never average worse than one best from each of five sub-pools, so with one run per \
+         evaluation the single population's assessed ᴸq is the more optimistic. Re-run on fresh \
+         seeds the chosen robots give {:.0} (single) and {:.0} (five): the selection luck is \
+         {:.0} % of the single populations' re-run ᴸq and {:.0} % of the five populations'. \
+         On fresh runs the five populations are still worse, by {:.0} % instead of {:.0} %: the \
+         assessment explains part of the gap, the rest is the small populations' weaker \
+         robots. The paper's single populations average ᴸq = {paper_single:.0} and its five \
+         populations {paper_five:.0} here; our re-run single-population value is {}.",
+        mean(&single.0),
+        mean(&five.0),
+        mean(&single.1),
+        mean(&five.1),
+        100.0 * (1.0 - mean(&single.0) / mean(&single.1)),
+        100.0 * (1.0 - mean(&five.0) / mean(&five.1)),
+        100.0 * (mean(&five.1) / mean(&single.1) - 1.0),
+        100.0 * (mean(&five.0) / mean(&single.0) - 1.0),
+        if (mean(&single.1) - paper_single).abs() < (mean(&single.0) - paper_single).abs() {
+            "closer to the paper's than our assessed one"
+        } else {
+            "not closer to the paper's than our assessed one"
+        }
+    );
+    let _ = writeln!(
+        out,
+        "* **τ.** Five populations evaluate as many robots per generation and run {:.1}× as \
+         many generations, so their τ is longer; the paper found the two comparable.\n",
+        mean(&five.2) / mean(&single.2).max(1e-9)
+    );
 }
 
 fn stl_section(out: &mut String, ds: &Dataset, e: Experiment) {
@@ -986,7 +1341,8 @@ fn verdicts(ds: &Dataset) -> Vec<(&'static str, &'static str, Verdict, String)> 
             text.push(format!("SIE fails {:.0} % in {w}", r[2]));
         }
         for (sys, set) in stl_rows(e) {
-            if sys == SystemId::Sie {
+            // the paper's systems only (HDC-T is our extra row)
+            if sys == SystemId::Sie || sys == SystemId::HdcTrack {
                 continue;
             }
             if let Some(r) = failure_rates(&cell_rows(&ds.stl, e, sys, set, w), &caps) {
@@ -1095,6 +1451,10 @@ fn differences(out: &mut String, ds: &Dataset) {
             let mut ours: Vec<(String, f64)> = Vec::new();
             let mut theirs: Vec<(String, f64)> = Vec::new();
             for (sys, set) in stl_rows(e) {
+                // the paper's systems only; HDC-T (our extension) is compared below
+                if sys == SystemId::HdcTrack {
+                    continue;
+                }
                 let v = cell_values(&ds.stl, e, sys, set, w, metric);
                 let p = paper::table8(sys.label(), set.label()).and_then(|r| r[col]);
                 if v.is_empty() {
@@ -1124,6 +1484,20 @@ fn differences(out: &mut String, ds: &Dataset) {
                     metric.label()
                 ));
             }
+        }
+    }
+    // The tracking HDC (not the paper's) against SIE.
+    for w in STL_WORLDS {
+        let t = |sys| mean(&cell_values(&ds.stl, e, sys, SetId::None, w, Metric::T));
+        let (sie, hdc, hdct) = (t(SystemId::Sie), t(SystemId::Hdc), t(SystemId::HdcTrack));
+        if hdct.is_finite() && sie.is_finite() && hdct < sie {
+            items.push(format!(
+                "{w}: the tracking HDC (HDC-T, `hdc.track_target = true`, not the paper's) needs \
+                 ˢT {hdct:.0} s against SIE's {sie:.0} s and the paper's wander-only HDC's \
+                 {hdc:.0} s: steering straight at a seen target is the behaviour the seeded \
+                 antibodies must have evolved for antigen 1, and a hand-written one does it \
+                 from the first step."
+            ));
         }
     }
     // Significance disagreements in Table 9.
@@ -1286,12 +1660,14 @@ fn differences(out: &mut String, ds: &Dataset) {
     }
     if !ltl_flips.is_empty() {
         items.push(format!(
-            "Table 7: {} significance calls differ from the paper's — {}. Likely reasons: the \
-             GA's open rules (docs/algorithm.md §5: failure time = limit + penalty, relative \
-             |Δf| tolerance, no elitism) and our worlds. Five populations of five assess the \
-             fittest robot of each population, so one population that has not yet reached the \
-             finish line (task time 1250 s + a door penalty) drags ᴸq up, and reaching the \
-             criteria in every population takes more generations (τ).",
+            "Table 7: {} significance calls differ from the paper's — {}. Measured in the \
+             \"Why\" sections under each Table 7: a single population's assessed robots are its \
+             five best of one noisy run each, the five populations' one best each, so the single \
+             population meets Table 3 within a few generations with an optimistic ᴸq (its chosen \
+             robots re-run on fresh seeds come out worse), while five populations need more \
+             generations (τ) and keep a population that has not reached the finish line in \
+             their mean. The GA's open rules (docs/algorithm.md §5: failure time = limit + \
+             penalty, relative |Δf| tolerance, no elitism) and our worlds also differ.",
             ltl_flips.len(),
             ltl_flips.join("; ")
         ));
@@ -1428,6 +1804,255 @@ fn differences(out: &mut String, ds: &Dataset) {
     );
 }
 
+/// "What the controllers did" (issue: report honestly): per system, set and world the
+/// idiotypic difference rate both ways (pooled over steps and the mean of per-run rates), the
+/// §5.3 penalties per 1000 s, and the share of steps that were antigen 0 and 1; then, for
+/// every AIS system, how often each set acted per antigen (pooled over worlds) and the set
+/// that answered each antigen the first time it was presented (with its antibody, for the
+/// seeded systems).
+pub fn acting_section(out: &mut String, ds: &Dataset, e: Experiment) {
+    let acting: Vec<&crate::record::ActingRow> =
+        ds.acting.iter().filter(|r| r.experiment == e).collect();
+    if acting.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        out,
+        "### What the controllers did ({})\n\nDifference rate = share of steps with α ≠ β: \
+         *pooled* = Σ differences / Σ steps over the world's runs, *per run* = the mean of the \
+         runs' rates (Table 8's column). Penalties = the §5.3 adjustments (more than 250 \
+         consecutive antigen-0 readings or more than 15 consecutive obstacle readings) per \
+         1000 s of run time.\n",
+        e.name()
+    );
+    let _ = writeln!(
+        out,
+        "| System | Set | World | rate pooled | rate per run | penalties / 1000 s | antigen 0 steps | antigen 1 steps |\n|---|---|---|---|---|---|---|---|"
+    );
+    for &(sys, set) in &stl_rows(e) {
+        for w in STL_WORLDS {
+            let rs: Vec<&&crate::record::ActingRow> = acting
+                .iter()
+                .filter(|r| r.system == sys && r.set == set && r.world == w)
+                .collect();
+            if rs.is_empty() {
+                continue;
+            }
+            let steps: u64 = rs.iter().map(|r| r.steps).sum();
+            let diffs: u64 = rs.iter().map(|r| r.differences).sum();
+            let pens: u64 = rs.iter().map(|r| r.penalties).sum();
+            let per_run: Vec<f64> = rs
+                .iter()
+                .map(|r| r.differences as f64 / r.steps.max(1) as f64)
+                .collect();
+            let time: f64 = ds
+                .stl
+                .iter()
+                .filter(|r| r.experiment == e && r.system == sys && r.set == set && r.world == w)
+                .map(|r| r.t_s)
+                .sum();
+            let by = |a: usize| -> f64 {
+                rs.iter()
+                    .map(|r| r.acted.get(a).map_or(0, |x| x.iter().sum::<u64>()))
+                    .sum::<u64>() as f64
+            };
+            let share = |a: usize| {
+                if crate::trace::ais_system(sys).is_none() {
+                    "–".to_string()
+                } else {
+                    format!("{:.0} %", 100.0 * by(a) / steps.max(1) as f64)
+                }
+            };
+            let _ = writeln!(
+                out,
+                "| {} | {} | {w} | {:.1} % | {:.1} % | {:.2} | {} | {} |",
+                sys.label(),
+                set.label(),
+                100.0 * diffs as f64 / steps.max(1) as f64,
+                100.0 * mean(&per_run),
+                if time > 0.0 {
+                    1000.0 * pens as f64 / time
+                } else {
+                    0.0
+                },
+                share(0),
+                share(1)
+            );
+        }
+    }
+    let files = acting.iter().map(|r| r.file).max().map_or(1, |k| k + 1);
+    if files > 1 {
+        let _ = writeln!(
+            out,
+            "\nSIE's difference rate on each seeds file (per run / pooled; the paper's target \
+             ≈ 20 %):\n\n| file | {} |\n|---|{}",
+            STL_WORLDS.join(" | "),
+            "---|".repeat(STL_WORLDS.len())
+        );
+        for k in 0..files {
+            let cells: Vec<String> = STL_WORLDS
+                .iter()
+                .map(|w| {
+                    let rs: Vec<&&crate::record::ActingRow> = acting
+                        .iter()
+                        .filter(|r| r.system == SystemId::Sie && r.file == k && r.world == *w)
+                        .collect();
+                    if rs.is_empty() {
+                        return "–".to_string();
+                    }
+                    let per_run: Vec<f64> = rs
+                        .iter()
+                        .map(|r| r.differences as f64 / r.steps.max(1) as f64)
+                        .collect();
+                    let steps: u64 = rs.iter().map(|r| r.steps).sum();
+                    let d: u64 = rs.iter().map(|r| r.differences).sum();
+                    format!(
+                        "{:.1} / {:.1} %",
+                        100.0 * mean(&per_run),
+                        100.0 * d as f64 / steps.max(1) as f64
+                    )
+                })
+                .collect();
+            let _ = writeln!(out, "| {} | {} |", k + 1, cells.join(" | "));
+        }
+    }
+    let _ = writeln!(
+        out,
+        "\nActing set per antigen, all worlds pooled: the share of the antigen's steps in which \
+         each set's antibody acted (β), and the set that acted the first time the antigen was \
+         presented (the most common over the runs, with how many runs). The seeded systems on \
+         their first seeds file, whose antibody is shown.\n"
+    );
+    let seeds = ds.seeds_files.get(&crate::plan::seeds_key(e, 0));
+    for &(sys, set) in &stl_rows(e) {
+        if crate::trace::ais_system(sys).is_none() {
+            continue;
+        }
+        // the seeded systems on the first seeds file (the antibodies are that file's)
+        let rs: Vec<&&crate::record::ActingRow> = acting
+            .iter()
+            .filter(|r| r.system == sys && r.set == set && r.file == 0)
+            .collect();
+        let Some(first_row) = rs.first() else {
+            continue;
+        };
+        let antigens = first_row.acted.len();
+        let sets = first_row.acted.first().map_or(0, Vec::len);
+        if sets == 0 {
+            continue;
+        }
+        let label = if set == SetId::None {
+            sys.label().to_string()
+        } else {
+            format!("{} {}", sys.label(), set.label())
+        };
+        let head: Vec<String> = (0..sets).map(|s| format!("set {s}")).collect();
+        let _ = writeln!(
+            out,
+            "**{label}**\n\n| antigen | steps | {} | first acting set | its antibody |\n|---|---|{}---|---|",
+            head.join(" | "),
+            "---|".repeat(sets)
+        );
+        for a in 0..antigens {
+            let counts: Vec<u64> = (0..sets)
+                .map(|s| {
+                    rs.iter()
+                        .map(|r| r.acted.get(a).and_then(|x| x.get(s)).copied().unwrap_or(0))
+                        .sum()
+                })
+                .collect();
+            let total: u64 = counts.iter().sum();
+            let cells: Vec<String> = counts
+                .iter()
+                .map(|&c| {
+                    if total == 0 {
+                        "–".into()
+                    } else {
+                        format!("{:.1} %", 100.0 * c as f64 / total as f64)
+                    }
+                })
+                .collect();
+            let mut firsts = vec![0usize; sets];
+            for r in &rs {
+                if let Some(Some(s)) = r.first.get(a)
+                    && *s < sets
+                {
+                    firsts[*s] += 1;
+                }
+            }
+            let (best, n) = firsts
+                .iter()
+                .enumerate()
+                .max_by_key(|&(i, n)| (*n, std::cmp::Reverse(i)))
+                .map_or((0, 0), |(i, n)| (i, *n));
+            let (first, ab) = if n == 0 {
+                ("–".to_string(), "–".to_string())
+            } else {
+                let ab = if set == SetId::None {
+                    seeds
+                        .and_then(|f| f.sets.get(best))
+                        .and_then(|s| s.antibodies.get(a))
+                        .map_or("–".to_string(), |x| {
+                            x.as_ref().map_or("null (random at seeding)".into(), |x| {
+                                format!("`{}`", x.antibody)
+                            })
+                        })
+                } else {
+                    "random set".into()
+                };
+                (format!("{best} ({n} of {} runs)", rs.len()), ab)
+            };
+            let _ = writeln!(
+                out,
+                "| {a} | {total} | {} | {first} | {ab} |",
+                cells.join(" | ")
+            );
+        }
+        let _ = writeln!(out);
+    }
+}
+
+/// The calibration section: the `experiments calibrate` grids (tables and heat maps) and the
+/// chosen point.
+pub fn calibration_section(out: &mut String, ds: &Dataset) {
+    if ds.calibration.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        out,
+        "## Calibration of the idiotypic constants (`experiments calibrate`)\n\n\
+         The paper chose b, k3, k1 and k2 \"to yield a mean idiotypic difference rate of \
+         approximately 20 %\" (§6.4) but published only the values (b = 100, k3 = 0, \
+         k1 = 0.85, k2 = 1.10), not the map. Each cell below is a batch of SIE trials (the \
+         sweep's SIE trial identities: the same layouts and controller seeds in every cell) with \
+         every other knob at its default; the rate maps show the share of selections with \
+         α ≠ β pooled over steps (the calibration target), the band 15–25 % framed and the \
+         default framed thick. The data: `calibrate.csv` in this directory.\n"
+    );
+    for kind in [
+        crate::calibrate::GridKind::BK3,
+        crate::calibrate::GridKind::K1K2,
+    ] {
+        if !ds.calibration.iter().any(|r| r.grid == kind) {
+            continue;
+        }
+        let (ry, cx) = kind.axes();
+        let _ = writeln!(
+            out,
+            "### Grid {ry} × {cx}\n\n![difference rate, {ry} × {cx}]({})\n\n![mean ˢT, {ry} × {cx}]({})\n",
+            crate::calibrate::png_name(kind, "rate"),
+            crate::calibrate::png_name(kind, "T")
+        );
+        let rows: Vec<crate::calibrate::CellRow> = ds
+            .calibration
+            .iter()
+            .filter(|r| r.grid == kind)
+            .cloned()
+            .collect();
+        let _ = writeln!(out, "{}", crate::calibrate::markdown(&rows));
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1461,6 +2086,7 @@ mod tests {
             contacts: collisions,
             cycles: (t_s / 0.192) as u64,
             difference_rate: 0.2,
+            file: 0,
         }
     }
 
@@ -1502,8 +2128,12 @@ mod tests {
                 repeats: 0,
                 seeds: BTreeMap::new(),
                 options: vec![],
+                seed_files: 1,
+                deviations: vec![],
             },
             stl,
+            acting: vec![],
+            calibration: vec![],
             ltl: vec![],
             history: vec![],
             seeds_files: BTreeMap::new(),

@@ -15,9 +15,8 @@ use epuckd::ais::{IdiotypicNetwork, System};
 use epuckd::antibody::Antibody;
 use epuckd::antigen::AntigenScheme;
 use epuckd::config::Config;
-use epuckd::controller::{AisController, Controller, HandDesignedController};
 use epuckd::seeds::SeedsFile;
-use epuckd::trial::{TrialSettings, run_stl_trial};
+use epuckd::trial::{TrialSettings, run_stl_trial_observed};
 use indicatif::{ProgressBar, ProgressStyle};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -25,9 +24,10 @@ use rayon::prelude::*;
 
 use crate::plan::{
     Experiment, PlanParams, SetId, Shard, SystemId, TrialSpec, full_plan, name_id, random_set_seed,
+    seeds_key,
 };
 use crate::record::{
-    CsvRow, HistoryRow, LtlRow, StlRow, canonicalise, read_csv, to_csv, write_atomic,
+    ActingRow, CsvRow, HistoryRow, LtlRow, StlRow, canonicalise, read_csv, to_csv, write_atomic,
 };
 use crate::report::{Dataset, Meta, render};
 
@@ -35,6 +35,8 @@ use crate::report::{Dataset, Meta, render};
 pub mod files {
     /// STL trials.
     pub const STL: &str = "stl.csv";
+    /// What each STL trial's controller did (acting sets per antigen, penalties).
+    pub const ACTING: &str = "stl_acting.csv";
     /// GA runs.
     pub const LTL: &str = "ltl.csv";
     /// GA generations.
@@ -68,10 +70,11 @@ pub struct RunConfig {
     pub params: PlanParams,
     /// Which slice.
     pub shard: Shard,
-    /// Seeds of the eight-antigen seeded systems (required for `stl`).
-    pub seeds_stl: Option<SeedsSource>,
-    /// Seeds of the nine-antigen seeded systems (required for `nine`).
-    pub seeds_nine: Option<SeedsSource>,
+    /// Seeds files of the eight-antigen seeded systems, one per `params.seed_files`
+    /// (required for `stl`).
+    pub seeds_stl: Vec<SeedsSource>,
+    /// Seeds files of the nine-antigen seeded systems (required for `nine`).
+    pub seeds_nine: Vec<SeedsSource>,
     /// The learning core's knobs (antigen scheme is set per experiment).
     pub config: Config,
     /// Trial caps and accounting.
@@ -80,6 +83,19 @@ pub struct RunConfig {
     pub progress: bool,
     /// Result-changing command-line options, recorded in `meta.json` and the report.
     pub options: Vec<String>,
+    /// Camera range of the simulated e-puck (m); `None` = the simulator's default. The
+    /// modelling choice of how far the target can be seen (docs/stl.md).
+    pub camera_range_m: Option<f64>,
+}
+
+impl RunConfig {
+    /// The seeds files of `e`'s seeded systems.
+    pub fn seeds_for(&self, e: Experiment) -> &[SeedsSource] {
+        match e {
+            Experiment::Nine => &self.seeds_nine,
+            _ => &self.seeds_stl,
+        }
+    }
 }
 
 /// What a run did.
@@ -122,7 +138,7 @@ fn ais_system(s: SystemId) -> Option<System> {
         SystemId::Srl => Some(System::Srl),
         SystemId::Uie => Some(System::Uie),
         SystemId::Url => Some(System::Url),
-        SystemId::Hdc => None,
+        SystemId::Hdc | SystemId::HdcTrack => None,
     }
 }
 
@@ -140,21 +156,21 @@ struct StlInputs<'a> {
 }
 
 impl StlInputs<'_> {
-    fn seeds(&self, e: Experiment) -> anyhow::Result<&SeedsSource> {
-        let s = match e {
-            Experiment::Nine => self.cfg.seeds_nine.as_ref(),
-            _ => self.cfg.seeds_stl.as_ref(),
-        };
-        s.with_context(|| format!("experiment {e} needs seeds for SIE/SRL"))
+    fn seeds(&self, e: Experiment, file: u8) -> anyhow::Result<&SeedsSource> {
+        self.cfg
+            .seeds_for(e)
+            .get(usize::from(file))
+            .with_context(|| format!("experiment {e} needs seeds file {} for SIE/SRL", file + 1))
     }
 
-    fn run(&self, spec: &TrialSpec) -> anyhow::Result<StlRow> {
+    fn run(&self, spec: &TrialSpec) -> anyhow::Result<(StlRow, ActingRow)> {
         let TrialSpec::Stl {
             experiment,
             system,
             set,
             world,
             trial,
+            file,
         } = *spec
         else {
             bail!("not an STL trial: {spec:?}");
@@ -163,33 +179,47 @@ impl StlInputs<'_> {
         let seed = spec.seed(base);
         let layout_seed = spec.layout_seed(base);
         let cfg = &self.configs[&experiment];
-        let (mut controller, digest): (Box<dyn Controller>, String) =
-            match (ais_system(system), set) {
-                (None, _) => (Box::new(HandDesignedController::new(cfg, seed)), "-".into()),
-                (Some(sys), SetId::None) => {
-                    let seeds = self.seeds(experiment)?;
-                    let c = AisController::for_system(cfg, sys, Some(&seeds.file), seed)
-                        .with_context(|| format!("{spec:?}: cannot build the network"))?;
-                    (Box::new(c), seeds.digest())
-                }
-                (Some(_), _) => {
-                    let net = self
-                        .random_sets
-                        .get(&(experiment, system, set))
-                        .with_context(|| format!("{spec:?}: no random set"))?;
-                    (
-                        Box::new(AisController::new(cfg, net.clone(), seed)),
-                        network_digest(net),
-                    )
-                }
-            };
+        let random = match set {
+            SetId::None => None,
+            _ => Some(
+                self.random_sets
+                    .get(&(experiment, system, set))
+                    .with_context(|| format!("{spec:?}: no random set"))?,
+            ),
+        };
+        let seeds = match (ais_system(system), set) {
+            (Some(_), SetId::None) => Some(self.seeds(experiment, file)?),
+            _ => None,
+        };
+        let digest = match (seeds, random) {
+            (Some(s), _) => s.digest(),
+            (None, Some(net)) => network_digest(net),
+            (None, None) => "-".into(),
+        };
+        let mut controller =
+            crate::trace::controller_for(cfg, system, set, seeds.map(|s| &s.file), random, seed)
+                .with_context(|| format!("{spec:?}"))?;
         let w = self
             .worlds
             .get(world)
             .with_context(|| format!("world {world} not loaded"))?;
-        let mut sim = Sim::with_config(w, layout_seed, cfg.sim);
-        let r = run_stl_trial(&mut controller, &mut sim, &self.cfg.settings);
-        Ok(StlRow {
+        let mut sim_cfg = cfg.sim;
+        if let Some(r) = self.cfg.camera_range_m {
+            sim_cfg.camera_range = r;
+        }
+        let mut sim = Sim::with_config(w, layout_seed, sim_cfg);
+        let mut tally = epuckd::trial::ActingTally::default();
+        let r = run_stl_trial_observed(&mut controller, &mut sim, &self.cfg.settings, |_, step| {
+            tally.observe(&step.record)
+        });
+        let sets = match (seeds, random) {
+            (Some(s), _) => s.file.sets.len(),
+            (None, Some(net)) => net.sets(),
+            (None, None) => 0,
+        };
+        let acting = ActingRow::from_tally(spec, &tally, cfg.perception.antigens.count(), sets)
+            .with_context(|| format!("{spec:?}: not an STL trial"))?;
+        let row = StlRow {
             experiment,
             system,
             set,
@@ -204,7 +234,9 @@ impl StlInputs<'_> {
             contacts: r.contacts,
             cycles: r.cycles,
             difference_rate: r.difference_rate,
-        })
+            file,
+        };
+        Ok((row, acting))
     }
 }
 
@@ -305,27 +337,31 @@ fn build_stl_inputs<'a>(cfg: &'a RunConfig, specs: &[TrialSpec]) -> anyhow::Resu
             random_sets.insert((experiment, system, set), net);
         }
     }
-    for (e, s) in [
-        (Experiment::Stl, cfg.seeds_stl.as_ref()),
-        (Experiment::Nine, cfg.seeds_nine.as_ref()),
-    ] {
-        let needed = specs.iter().any(|t| {
-            matches!(t, TrialSpec::Stl { experiment, system, .. }
-                if *experiment == e && matches!(system, SystemId::Sie | SystemId::Srl))
-        });
-        if !needed {
-            continue;
-        }
-        let Some(s) = s else {
-            bail!("experiment {e} needs seeds for SIE/SRL");
-        };
-        if s.file.antigens != scheme_of(e) {
-            bail!(
-                "seeds {}: antigens {:?}, but experiment {e} needs {:?}",
-                s.origin,
-                s.file.antigens,
-                scheme_of(e)
-            );
+    for e in [Experiment::Stl, Experiment::Nine] {
+        for spec in specs {
+            let TrialSpec::Stl {
+                experiment,
+                system: SystemId::Sie | SystemId::Srl,
+                file,
+                ..
+            } = *spec
+            else {
+                continue;
+            };
+            if experiment != e {
+                continue;
+            }
+            let Some(s) = cfg.seeds_for(e).get(usize::from(file)) else {
+                bail!("experiment {e} needs seeds file {} for SIE/SRL", file + 1);
+            };
+            if s.file.antigens != scheme_of(e) {
+                bail!(
+                    "seeds {}: antigens {:?}, but experiment {e} needs {:?}",
+                    s.origin,
+                    s.file.antigens,
+                    scheme_of(e)
+                );
+            }
         }
     }
     Ok(StlInputs {
@@ -337,18 +373,21 @@ fn build_stl_inputs<'a>(cfg: &'a RunConfig, specs: &[TrialSpec]) -> anyhow::Resu
 }
 
 /// Run the STL trials among `specs` in parallel; rows in the order of `specs`.
-pub fn run_stl_trials(cfg: &RunConfig, specs: &[TrialSpec]) -> anyhow::Result<Vec<StlRow>> {
+pub fn run_stl_trials(
+    cfg: &RunConfig,
+    specs: &[TrialSpec],
+) -> anyhow::Result<(Vec<StlRow>, Vec<ActingRow>)> {
     let stl: Vec<TrialSpec> = specs
         .iter()
         .filter(|t| matches!(t, TrialSpec::Stl { .. }))
         .cloned()
         .collect();
     if stl.is_empty() {
-        return Ok(Vec::new());
+        return Ok((Vec::new(), Vec::new()));
     }
     let inputs = build_stl_inputs(cfg, &stl)?;
     let pb = progress_bar(stl.len(), cfg.progress, "stl");
-    let rows: anyhow::Result<Vec<StlRow>> = stl
+    let rows: anyhow::Result<Vec<(StlRow, ActingRow)>> = stl
         .par_iter()
         .map(|t| {
             let r = inputs.run(t);
@@ -357,7 +396,7 @@ pub fn run_stl_trials(cfg: &RunConfig, specs: &[TrialSpec]) -> anyhow::Result<Ve
         })
         .collect();
     pb.finish();
-    rows
+    Ok(rows?.into_iter().unzip())
 }
 
 /// The LTL runner: implemented in [`crate::ltl`].
@@ -377,22 +416,23 @@ pub fn run(cfg: &RunConfig, out: &Path, ltl: Option<LtlRunner>) -> anyhow::Resul
     } else {
         (Vec::new(), Vec::new())
     };
-    let stl = run_stl_trials(cfg, &specs)?;
+    let (stl, acting) = run_stl_trials(cfg, &specs)?;
     let sim_s = stl.iter().map(|r| r.t_s).sum();
     let mut seeds_files = BTreeMap::new();
-    for (e, s) in [
-        (Experiment::Stl, cfg.seeds_stl.as_ref()),
-        (Experiment::Nine, cfg.seeds_nine.as_ref()),
-    ] {
-        if let Some(s) = s
-            && cfg.params.experiments.contains(&e)
-        {
-            seeds_files.insert(e.name().to_string(), s.file.clone());
+    for e in [Experiment::Stl, Experiment::Nine] {
+        if !cfg.params.experiments.contains(&e) {
+            continue;
+        }
+        for (k, s) in cfg.seeds_for(e).iter().enumerate() {
+            seeds_files.insert(seeds_key(e, k as u8), s.file.clone());
         }
     }
     let ds = Dataset {
         meta: meta_of(cfg),
         stl,
+        acting,
+        // a calibration already in the output directory stays in its report
+        calibration: crate::calibrate::read(out)?.unwrap_or_default(),
         ltl: ltl_rows,
         history,
         seeds_files,
@@ -408,15 +448,13 @@ pub fn run(cfg: &RunConfig, out: &Path, ltl: Option<LtlRunner>) -> anyhow::Resul
 /// The `meta.json` of a run configuration.
 pub fn meta_of(cfg: &RunConfig) -> Meta {
     let mut seeds = BTreeMap::new();
-    for (e, s) in [
-        (Experiment::Stl, cfg.seeds_stl.as_ref()),
-        (Experiment::Nine, cfg.seeds_nine.as_ref()),
-    ] {
-        if let Some(s) = s
-            && cfg.params.experiments.contains(&e)
-        {
+    for e in [Experiment::Stl, Experiment::Nine] {
+        if !cfg.params.experiments.contains(&e) {
+            continue;
+        }
+        for (k, s) in cfg.seeds_for(e).iter().enumerate() {
             seeds.insert(
-                e.name().to_string(),
+                seeds_key(e, k as u8),
                 format!(
                     "{} (world {}, {} sets, limits {:?}, GA seed {}, {} generations, digest {})",
                     s.origin,
@@ -442,6 +480,8 @@ pub fn meta_of(cfg: &RunConfig) -> Meta {
         repeats: cfg.params.repeats,
         seeds,
         options: cfg.options.clone(),
+        seed_files: cfg.params.seed_files,
+        deviations: crate::report::paper_deviations(&cfg.config),
     }
 }
 
@@ -454,10 +494,14 @@ fn write_rows<T: CsvRow>(dir: &Path, name: &str, rows: &[T]) -> anyhow::Result<(
 pub fn write_outputs(ds: &Dataset, out: &Path) -> anyhow::Result<()> {
     let mut ds = ds.clone();
     canonicalise(&mut ds.stl, files::STL)?;
+    canonicalise(&mut ds.acting, files::ACTING)?;
     canonicalise(&mut ds.ltl, files::LTL)?;
     ds.history.sort_by_key(|h| (h.key(), h.generation));
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     write_rows(out, files::STL, &ds.stl)?;
+    if !ds.acting.is_empty() {
+        write_rows(out, files::ACTING, &ds.acting)?;
+    }
     if !ds.ltl.is_empty() {
         write_rows(out, files::LTL, &ds.ltl)?;
         write_rows(out, files::HISTORY, &ds.history)?;
@@ -474,12 +518,17 @@ pub fn write_outputs(ds: &Dataset, out: &Path) -> anyhow::Result<()> {
 /// Write `report.md` and the plots of a (canonical) data set.
 pub fn write_report(ds: &Dataset, out: &Path) -> anyhow::Result<()> {
     write_atomic(&out.join(files::REPORT), render(ds).as_bytes())?;
+    if !ds.calibration.is_empty() {
+        // the maps mark the built-in defaults (what the report's calibration section names)
+        let chosen = crate::calibrate::chosen_of(&Config::default());
+        crate::calibrate::write_maps(&ds.calibration, &chosen, out)?;
+    }
     crate::plots::write_all(ds, out)
 }
 
-/// `seeds-<experiment>.json`.
-pub fn seeds_file_name(experiment: &str) -> String {
-    format!("seeds-{experiment}.json")
+/// `seeds-<key>.json` (key: [`crate::plan::seeds_key`], e.g. `stl`, `stl-2`).
+pub fn seeds_file_name(key: &str) -> String {
+    format!("seeds-{key}.json")
 }
 
 /// Read the data set of an output directory.
@@ -492,18 +541,22 @@ pub fn load_dataset(dir: &Path) -> anyhow::Result<Dataset> {
     let mut ds = Dataset {
         meta,
         stl: read_csv(&dir.join(files::STL))?,
+        acting: read_csv(&dir.join(files::ACTING))?,
+        calibration: crate::calibrate::read(dir)?.unwrap_or_default(),
         ltl: read_csv(&dir.join(files::LTL))?,
         history: read_csv(&dir.join(files::HISTORY))?,
         seeds_files: BTreeMap::new(),
     };
-    for e in [Experiment::Stl, Experiment::Nine] {
-        let p = dir.join(seeds_file_name(e.name()));
+    let keys: Vec<String> = ds.meta.seeds.keys().cloned().collect();
+    for key in keys {
+        let p = dir.join(seeds_file_name(&key));
         if p.exists() {
             let f = SeedsFile::load(&p).map_err(|e| anyhow::anyhow!("{e}"))?;
-            ds.seeds_files.insert(e.name().to_string(), f);
+            ds.seeds_files.insert(key, f);
         }
     }
     canonicalise(&mut ds.stl, files::STL)?;
+    canonicalise(&mut ds.acting, files::ACTING)?;
     canonicalise(&mut ds.ltl, files::LTL)?;
     Ok(ds)
 }
@@ -521,7 +574,9 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> anyhow::Result<(usize, usize)> {
         let same = ds.meta.base_seed == all.meta.base_seed
             && ds.meta.trials == all.meta.trials
             && ds.meta.repeats == all.meta.repeats
-            && ds.meta.options == all.meta.options;
+            && ds.meta.seed_files == all.meta.seed_files
+            && ds.meta.options == all.meta.options
+            && ds.meta.deviations == all.meta.deviations;
         let seeds_agree = ds
             .meta
             .seeds
@@ -548,6 +603,10 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> anyhow::Result<(usize, usize)> {
             all.seeds_files.entry(k).or_insert(f);
         }
         all.stl.extend(ds.stl);
+        all.acting.extend(ds.acting);
+        if all.calibration.is_empty() {
+            all.calibration = ds.calibration;
+        }
         all.ltl.extend(ds.ltl);
         all.history.extend(ds.history);
     }
@@ -567,6 +626,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> anyhow::Result<(usize, usize)> {
         experiments,
         trials: all.meta.trials,
         repeats: all.meta.repeats,
+        seed_files: all.meta.seed_files,
     };
     let expected = full_plan(&params).len();
     write_outputs(&all, out)?;
