@@ -11,7 +11,6 @@
 
 pub mod atomic;
 pub mod frame;
-pub mod plotfont;
 
 pub mod ais;
 pub mod antibody;

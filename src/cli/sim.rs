@@ -12,6 +12,7 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use anyhow::Context;
+use epuck_plot::plotters::prelude::*;
 use epuck_sim::controller::{WanderAvoid, drive};
 use epuck_sim::render::{RenderOptions, encode_png, render, render_figure};
 use epuck_sim::{Sim, World};
@@ -20,7 +21,6 @@ use epuckd::config::Config;
 use epuckd::controller::{AnyController, ControllerKind};
 use epuckd::seeds::SeedsFile;
 use epuckd::trial::{TracePoint, TrialSettings, trace_stl_trial};
-use plotters::prelude::*;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
@@ -287,7 +287,7 @@ fn overlay(
     sets: usize,
     title: &str,
 ) -> anyhow::Result<()> {
-    epuckd::plotfont::register();
+    epuck_plot::init();
     let (w, h) = img.dimensions();
     // the legend goes in a panel to the right of the map
     let panel = 340u32;
@@ -354,7 +354,7 @@ fn overlay(
     ];
     let line_h = 16;
     let x0 = w as i32 + 8;
-    let font = (epuckd::plotfont::FAMILY, 12).into_font();
+    let font = (epuck_plot::FONT, 12).into_font();
     // the title, wrapped at its first comma
     let (t1, t2) = title.split_once(": ").unwrap_or((title, ""));
     root.draw(&Text::new(format!("{t1}:"), (x0, 8), font.clone()))

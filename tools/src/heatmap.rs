@@ -1,22 +1,22 @@
-//! Heat maps as PNG, drawn with `plotters` on an in-memory bitmap (no system libraries: text
-//! comes from the bundled DejaVu Sans Mono of [`epuckd::plotfont`] through `ab_glyph`) and
-//! written atomically.
+//! The calibration heat maps as PNG (tick labels, the value printed in every cell, the target
+//! band framed, the chosen point marked), drawn with `plotters` on an in-memory bitmap with
+//! the project's one shipped font ([`epuck_plot::FONT`]) and written atomically.
 //!
 //! Small and self-contained so other plots can reuse [`register_font`] and the colour scale.
 
 use std::path::Path;
 
 use anyhow::Context;
-use plotters::prelude::*;
+use epuck_plot::plotters::prelude::*;
 
 use crate::record::write_atomic;
 
-/// The font family every plot uses ([`epuckd::plotfont`]).
-pub use epuckd::plotfont::FAMILY as FONT_FAMILY;
+/// The font family every plot uses ([`epuck_plot::FONT`]).
+pub use epuck_plot::FONT as FONT_FAMILY;
 
-/// Register the bundled font (see [`epuckd::plotfont::register`]).
+/// Register the shipped font (see [`epuck_plot::init`]).
 pub fn register_font() {
-    epuckd::plotfont::register();
+    epuck_plot::init();
 }
 
 /// One heat map: `values[row][col]`, rows drawn top to bottom, `None` = no data.
