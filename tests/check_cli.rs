@@ -2,30 +2,16 @@
 //! pseudo-terminal and over TCP: a healthy robot exits 0; a robot that does not answer, the
 //! wrong `--robot` and a greyscale-only camera exit 1 with a message naming the problem.
 
+mod daemon_support;
+
 use std::io::{BufRead, BufReader};
 use std::path::Path;
-use std::process::{Child, Command, Output, Stdio};
-use std::time::{Duration, Instant};
+use std::process::{Command, Output, Stdio};
+use std::time::Duration;
 
 const BIN: &str = env!("CARGO_BIN_EXE_epuckd");
 
-/// Kills a child when the test ends, however it ends.
-struct Reaper(Child);
-
-impl Drop for Reaper {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
-fn wait_for(what: &str, limit: Duration, mut ok: impl FnMut() -> bool) {
-    let t0 = Instant::now();
-    while !ok() {
-        assert!(t0.elapsed() < limit, "gave up waiting for {what}");
-        std::thread::sleep(Duration::from_millis(50));
-    }
-}
+use daemon_support::{Reaper, wait_for};
 
 /// A virtual robot on a pty at `dir/epuck`, with extra flags.
 fn pty_robot(dir: &Path, extra: &[&str]) -> (Reaper, std::path::PathBuf) {

@@ -2,6 +2,8 @@
 #![allow(dead_code)]
 
 use std::path::Path;
+use std::process::Child;
+use std::time::Duration;
 
 use epuckd::antibody::{Antibody, AntibodyLimits, AntibodyType, Direction, LimitsKind};
 use epuckd::antigen::AntigenScheme;
@@ -135,5 +137,24 @@ impl<B: Body> RobotIo for DirectIo<B> {
     }
     async fn close(&mut self) -> Result<(), LinkFault> {
         self.actuate(WheelCommand::STOP).await
+    }
+}
+
+/// Kills a child process when the test ends, however it ends.
+pub struct Reaper(pub Child);
+
+impl Drop for Reaper {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+/// Poll `ok` every 50 ms until it holds; fail the test naming `what` after `limit`.
+pub fn wait_for(what: &str, limit: Duration, mut ok: impl FnMut() -> bool) {
+    let t0 = std::time::Instant::now();
+    while !ok() {
+        assert!(t0.elapsed() < limit, "gave up waiting for {what}");
+        std::thread::sleep(Duration::from_millis(50));
     }
 }
