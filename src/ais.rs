@@ -23,7 +23,8 @@
 //! rescales its antigen's column back to its initial mean `σ_j0` and clamps again (skipped
 //! when the column mean is 0). After more than 250 consecutive readings of antigen 0, or more
 //! than 15 consecutive obstacle readings, the antibody that acted is penalised (−0.5 with
-//! idiotypic effects, −1.0 without), then eq 6; the counter restarts. Unseeded systems
+//! idiotypic effects, −1.0 without), then eq 6; the counter restarts
+//! ([`AisConfig::penalty_resets_counter`]). Unseeded systems
 //! replace any antibody of the updated column whose P fell below 0.1 by a random behaviour
 //! with P ~ U[0.25, 0.75] and the initial clone count, followed by eq 6.
 //!
@@ -133,6 +134,13 @@ pub struct AisConfig {
     pub wander_limit: u32,
     /// Penalty after more than this many consecutive obstacle readings (§5.3: 15).
     pub obstacle_limit: u32,
+    /// Restart the antigen-0 and obstacle counters after a §5.3 penalty (algorithm-notes §2
+    /// [PROPOSED], the default: one penalty per 251 wandering readings). The paper's text says
+    /// only that P is adjusted "when the antigen code has remained at 0 for more than 250
+    /// iterations" (and after "more than 15 consecutive obstacle encounters"); read literally
+    /// (`false`) the condition holds, and the penalty falls, at every further reading until
+    /// the antigen changes.
+    pub penalty_resets_counter: bool,
     /// The penalty with idiotypic effects (§5.3: 0.5).
     pub penalty_idiotypic: f64,
     /// The penalty with RL only (§5.3: 1.0).
@@ -166,6 +174,7 @@ impl Default for AisConfig {
             rescale: true,
             wander_limit: 250,
             obstacle_limit: 15,
+            penalty_resets_counter: true,
             penalty_idiotypic: 0.5,
             penalty_rl: 1.0,
             replace_below: 0.1,
@@ -885,12 +894,17 @@ impl IdiotypicNetwork {
             ct.obstacle_run = 0;
         }
         let mut due = false;
+        let reset = self.cfg.penalty_resets_counter;
         if ct.unseen_run > self.cfg.wander_limit {
-            ct.unseen_run = 0;
+            if reset {
+                ct.unseen_run = 0;
+            }
             due = true;
         }
         if ct.obstacle_run > self.cfg.obstacle_limit {
-            ct.obstacle_run = 0;
+            if reset {
+                ct.obstacle_run = 0;
+            }
             due = true;
         }
         let mut penalised = false;

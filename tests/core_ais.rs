@@ -563,3 +563,51 @@ proptest! {
         prop_assert!((mean - sigma0).abs() < 1e-12);
     }
 }
+
+/// §5.3 says P is adjusted "when the antigen code has remained at 0 for more than 250
+/// iterations". `penalty_resets_counter = true` (default, algorithm-notes [PROPOSED]) penalises
+/// once per 251 wandering readings; `false` (the literal reading) at every reading after the
+/// 250th until the antigen changes, and the counter restarts only when it does.
+#[test]
+fn wander_penalty_repeats_without_counter_reset() {
+    for (reset, want) in [
+        (true, vec![251, 502]),
+        (false, (251..=510).collect::<Vec<_>>()),
+    ] {
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let abs = random_sets(5, 8, &mut rng);
+        let cfg = AisConfig {
+            rescale: false,
+            penalty_resets_counter: reset,
+            ..Default::default()
+        };
+        let mut net = IdiotypicNetwork::from_parts(
+            cfg,
+            System::Srl,
+            AntigenScheme::Eight,
+            LimitsKind::Table2,
+            abs,
+            DMatrix::from_element(5, 8, 0.8),
+            &mut rng,
+        )
+        .unwrap();
+        let mut fb: Option<Feedback> = None;
+        let mut penalised_at = Vec::new();
+        for reading in 1..=510 {
+            let out = net.cycle(fb, 0, &mut rng);
+            if out.penalised {
+                penalised_at.push(reading);
+            }
+            fb = Some(Feedback {
+                set: out.selection.acting(),
+                antigen: 0,
+                score: 0.0,
+            });
+        }
+        assert_eq!(penalised_at, want, "reset = {reset}");
+        // a target reading ends the wander either way
+        net.cycle(fb, 1, &mut rng);
+        assert_eq!(net.counters().unseen_run, 0);
+        assert!(!net.cycle(None, 0, &mut rng).penalised);
+    }
+}
