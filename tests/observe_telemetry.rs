@@ -8,14 +8,15 @@ use std::path::Path;
 use std::process::{Command, Output};
 
 fn epuckd(dir: &Path, extra: &[&str]) -> Output {
+    let mut args = vec!["--fast"];
+    args.extend_from_slice(extra);
+    epuckd_paced(dir, &args)
+}
+
+/// The daemon with `extra` flags and no pace of its own (`--fast` or `--speed` in `extra`).
+fn epuckd_paced(dir: &Path, extra: &[&str]) -> Output {
     let out = Command::new(env!("CARGO_BIN_EXE_epuckd"))
-        .args([
-            "--config",
-            "epuckd.toml",
-            "--fast",
-            "--telemetry",
-            "t.jsonl",
-        ])
+        .args(["--config", "epuckd.toml", "--telemetry", "t.jsonl"])
         .args(extra)
         .current_dir(dir)
         .env("RUST_LOG", "info")
@@ -157,14 +158,15 @@ fn header_fields_and_run_numbers_continue_after_a_restart() {
 #[test]
 fn the_heartbeat_line_appears_with_a_short_interval() {
     let dir = tempfile::tempdir().unwrap();
-    setup(dir.path(), 2.0);
-    let out = epuckd(dir.path(), &["--runs", "1"]);
+    // Not under --fast (no heartbeat in virtual time): ten times real time, a beat every 0.2 s.
+    setup(dir.path(), 0.2);
+    let out = epuckd_paced(dir.path(), &["--speed", "10", "--runs", "1"]);
     let log = String::from_utf8_lossy(&out.stderr);
     let beats: Vec<&str> = log
         .lines()
         .filter(|l| l.contains("heartbeat: run 1,"))
         .collect();
-    // A 12 s run (or shorter, when the target is found) with a beat every 2 s of loop time.
+    // A 12 s run (1.2 s of wall time, or shorter when the target is found), a beat every 0.2 s.
     assert!(!beats.is_empty(), "{log}");
     let b = beats[0];
     assert!(b.contains(" INFO "), "{b}");

@@ -377,7 +377,11 @@ pub async fn run(
         sim_world: (endpoint == Endpoint::Sim).then(|| d.world.clone()),
     };
     let observer = Observer::start(observe).await?;
-    let heartbeat = Heartbeat::new(Some(Duration::from_secs_f64(d.heartbeat_s)));
+    // The heartbeat is for a person watching a live robot: under --fast (virtual time, runs of
+    // thousands of seconds in a blink) it would only flood the log.
+    let heartbeat = Heartbeat::new(
+        (!matches!(pace, Pace::Fast)).then(|| Duration::from_secs_f64(d.heartbeat_s)),
+    );
     let mut daemon = Daemon::new(settings, pilot, io, starts, telemetry, notifier, opts.out)
         .with_observers(observer, heartbeat);
     if let Some(st) = resumed {
