@@ -134,7 +134,7 @@ pub struct AisConfig {
     pub wander_limit: u32,
     /// Penalty after more than this many consecutive obstacle readings (§5.3: 15).
     pub obstacle_limit: u32,
-    /// Restart the antigen-0 and obstacle counters after a §5.3 penalty (algorithm-notes §2
+    /// Restart the antigen-0 and obstacle counters after a §5.3 penalty (docs/algorithm.md §2
     /// [PROPOSED], the default: one penalty per 251 wandering readings). The paper's text says
     /// only that P is adjusted "when the antigen code has remained at 0 for more than 250
     /// iterations" (and after "more than 15 consecutive obstacle encounters"); read literally

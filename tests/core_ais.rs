@@ -565,7 +565,7 @@ proptest! {
 }
 
 /// §5.3 says P is adjusted "when the antigen code has remained at 0 for more than 250
-/// iterations". `penalty_resets_counter = true` (default, algorithm-notes [PROPOSED]) penalises
+/// iterations". `penalty_resets_counter = true` (default, docs/algorithm.md [PROPOSED]) penalises
 /// once per 251 wandering readings; `false` (the literal reading) at every reading after the
 /// 250th until the antigen changes, and the counter restarts only when it does.
 #[test]
