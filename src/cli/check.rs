@@ -30,27 +30,15 @@ use epuckd::proto::camera::{MODE_GREY, SENSOR_FOV_RAD, SENSOR_WIDTH};
 use epuckd::proto::sercom::{EPUCK1_IMAGE_BUFFER, EPUCK2_IMAGE_BUFFER};
 use epuckd::virtual_robot::{self, Options, VirtualRobot};
 
-use super::run::{self as runcli, RobotArg, TransportArg};
+use super::run as runcli;
 
 /// Check the link, sensors and camera of one robot before running the daemon on it.
 #[derive(Debug, Clone, clap::Args)]
 pub struct Args {
-    /// Config file (same search as the daemon: --config, /etc/epuckd/epuckd.toml, built-in).
-    /// Its [daemon] endpoint and [perception] blue test are used.
-    #[arg(long, value_name = "FILE")]
-    pub config: Option<PathBuf>,
-    /// Robot generation you expect (default: epuck1 on serial and sim, epuck2 on --host).
-    #[arg(long, value_enum)]
-    pub robot: Option<RobotArg>,
-    /// Serial device of the robot, e.g. /dev/rfcomm0.
-    #[arg(long, value_name = "PATH", conflicts_with_all = ["host", "transport"])]
-    pub port: Option<PathBuf>,
-    /// e-puck2 WiFi address (port 1000 by default).
-    #[arg(long, value_name = "HOST[:PORT]", conflicts_with = "transport")]
-    pub host: Option<String>,
-    /// `sim`: the virtual robot on the built-in simulator.
-    #[arg(long, value_enum)]
-    pub transport: Option<TransportArg>,
+    /// The config file (same search as the daemon; its [daemon] endpoint and [perception] blue
+    /// test are used) and the robot.
+    #[command(flatten)]
+    pub target: runcli::TargetArgs,
     /// Simulator world (--transport sim only).
     #[arg(long, value_name = "NAME|FILE")]
     pub world: Option<String>,
@@ -215,11 +203,7 @@ struct Target {
 
 fn resolve(a: &Args) -> anyhow::Result<Target> {
     let run_args = runcli::Args {
-        config: a.config.clone(),
-        robot: a.robot,
-        port: a.port.clone(),
-        host: a.host.clone(),
-        transport: a.transport,
+        target: a.target.clone(),
         world: a.world.clone(),
         seed: a.seed,
         ..runcli::Args::default()

@@ -55,9 +55,10 @@ pub enum SystemArg {
     Hdc,
 }
 
-/// Run the 192 ms idiotypic AIS loop on a robot or on the built-in simulator.
+/// The config file and the robot to talk to: the flags the daemon and `epuckd check` share
+/// (resolved the same way by [`resolve`]).
 #[derive(Debug, Clone, Default, clap::Args)]
-pub struct Args {
+pub struct TargetArgs {
     /// Config file (default: /etc/epuckd/epuckd.toml if it exists, else the built-in copy of
     /// the shipped config/epuckd.toml). The command line overrides it.
     #[arg(long, value_name = "FILE")]
@@ -74,6 +75,14 @@ pub struct Args {
     /// `sim`: the virtual robot on the built-in simulator.
     #[arg(long, value_enum)]
     pub transport: Option<TransportArg>,
+}
+
+/// Run the 192 ms idiotypic AIS loop on a robot or on the built-in simulator.
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct Args {
+    /// The config file and the robot: shared with `epuckd check`.
+    #[command(flatten)]
+    pub target: TargetArgs,
     /// LTL antibody database (default `builtin`: the shipped config/seeds.json, built in).
     #[arg(long, value_name = "FILE")]
     pub seeds: Option<PathBuf>,
@@ -142,10 +151,10 @@ fn read_config_file(path: &Path) -> anyhow::Result<Config> {
 /// The command-line flag that sets a `[daemon]` field, when it was given.
 fn cli_flag(args: &Args, field: &str) -> Option<&'static str> {
     let given = match field {
-        "robot" => args.robot.is_some(),
-        "port" => args.port.is_some(),
-        "host" => args.host.is_some(),
-        "transport" => args.transport.is_some(),
+        "robot" => args.target.robot.is_some(),
+        "port" => args.target.port.is_some(),
+        "host" => args.target.host.is_some(),
+        "transport" => args.target.transport.is_some(),
         "seeds" => args.seeds.is_some(),
         "system" => args.system.is_some(),
         "world" => args.world.is_some(),
@@ -182,7 +191,7 @@ fn cli_flag(args: &Args, field: &str) -> Option<&'static str> {
 
 /// Layer: defaults → config file → command line; then validate.
 pub fn resolve(args: &Args) -> anyhow::Result<Resolved> {
-    let file = match &args.config {
+    let file = match &args.target.config {
         Some(p) => Some(p.clone()),
         None => dconf::default_config_path(),
     };
@@ -194,17 +203,17 @@ pub fn resolve(args: &Args) -> anyhow::Result<Resolved> {
         cfg.sim.physics = p;
     }
     let d = &mut cfg.daemon;
-    if let Some(r) = args.robot {
+    if let Some(r) = args.target.robot {
         d.robot = Some(match r {
             RobotArg::Epuck1 => RobotModel::Epuck1,
             RobotArg::Epuck2 => RobotModel::Epuck2,
         });
     }
     // The command line's endpoint replaces the file's.
-    if args.port.is_some() || args.host.is_some() || args.transport.is_some() {
-        d.port = args.port.clone();
-        d.host = args.host.clone();
-        d.transport = args.transport.map(|t| match t {
+    if args.target.port.is_some() || args.target.host.is_some() || args.target.transport.is_some() {
+        d.port = args.target.port.clone();
+        d.host = args.target.host.clone();
+        d.transport = args.target.transport.map(|t| match t {
             TransportArg::Serial => TransportKind::Serial,
             TransportArg::Tcp => TransportKind::Tcp,
             TransportArg::Sim => TransportKind::Sim,
