@@ -7,29 +7,16 @@ mod daemon_support;
 use std::io::{BufRead, BufReader};
 use std::path::Path;
 use std::process::{Command, Output, Stdio};
-use std::time::Duration;
 
 const BIN: &str = env!("CARGO_BIN_EXE_epuckd");
 
-use daemon_support::{Reaper, wait_for};
+use daemon_support::Reaper;
 
-/// A virtual robot on a pty at `dir/epuck`, with extra flags.
+/// A virtual robot on a pty at `dir/epuck` in the pen, with extra flags.
 fn pty_robot(dir: &Path, extra: &[&str]) -> (Reaper, std::path::PathBuf) {
-    let pty = dir.join("epuck");
-    let robot = Reaper(
-        Command::new(BIN)
-            .args(["virtual-robot", "--listen"])
-            .arg(format!("pty:{}", pty.display()))
-            .args(["--world", "pen", "--seed", "3"])
-            .args(extra)
-            .env("RUST_LOG", "warn")
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .expect("start the virtual robot"),
-    );
-    wait_for("the pty symlink", Duration::from_secs(30), || pty.exists());
-    (robot, pty)
+    let mut args = vec!["--world", "pen", "--seed", "3"];
+    args.extend_from_slice(extra);
+    daemon_support::pty_robot(dir, &args)
 }
 
 fn check(dir: &Path, args: &[&str]) -> (Output, String) {

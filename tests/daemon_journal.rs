@@ -18,18 +18,8 @@ fn a_link_fault_reaches_the_journal_at_warning_priority() {
     let dir = tempfile::tempdir().unwrap();
     let pty = dir.path().join("epuck");
     // The robot's link drops every 1.5 s (the pty is replaced).
-    let _robot = Reaper(
-        Command::new(BIN)
-            .args(["virtual-robot", "--listen"])
-            .arg(format!("pty:{}", pty.display()))
-            .args(["--world", "pen", "--disconnect-every", "1.5"])
-            .env("RUST_LOG", "warn")
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .expect("start the virtual robot"),
-    );
-    wait_for("the pty symlink", Duration::from_secs(30), || pty.exists());
+    let (_robot, _) =
+        daemon_support::pty_robot(dir.path(), &["--world", "pen", "--disconnect-every", "1.5"]);
 
     let mut daemon = Reaper(
         Command::new(BIN)

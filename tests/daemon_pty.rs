@@ -26,18 +26,7 @@ fn daemon_drives_the_virtual_robot_over_a_pty() {
     let state = dir.path().join("state.json");
     daemon_support::write_seeds(&seeds, 7);
 
-    let robot = Reaper(
-        Command::new(BIN)
-            .args(["virtual-robot", "--listen"])
-            .arg(format!("pty:{}", pty.display()))
-            .args(["--world", "pen", "--seed", "3"])
-            .env("RUST_LOG", "warn")
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .expect("start the virtual robot"),
-    );
-    wait_for("the pty symlink", Duration::from_secs(30), || pty.exists());
+    let (robot, _) = daemon_support::pty_robot(dir.path(), &["--world", "pen", "--seed", "3"]);
 
     let mut daemon = Reaper(
         Command::new(BIN)

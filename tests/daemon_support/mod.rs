@@ -158,3 +158,22 @@ pub fn wait_for(what: &str, limit: Duration, mut ok: impl FnMut() -> bool) {
         std::thread::sleep(Duration::from_millis(50));
     }
 }
+
+/// A virtual robot (`epuckd virtual-robot`) on a pseudo-terminal at `dir/epuck`, started with
+/// `args` after `--listen pty:…`, once its pty link exists. Killed when the [`Reaper`] drops.
+pub fn pty_robot(dir: &Path, args: &[&str]) -> (Reaper, std::path::PathBuf) {
+    let pty = dir.join("epuck");
+    let robot = Reaper(
+        std::process::Command::new(env!("CARGO_BIN_EXE_epuckd"))
+            .args(["virtual-robot", "--listen"])
+            .arg(format!("pty:{}", pty.display()))
+            .args(args)
+            .env("RUST_LOG", "warn")
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .expect("start the virtual robot"),
+    );
+    wait_for("the pty symlink", Duration::from_secs(30), || pty.exists());
+    (robot, pty)
+}
