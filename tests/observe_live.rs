@@ -2,6 +2,8 @@
 //! client subscribes to every advertised channel and receives messages on each. The server
 //! advertises no capability (clients cannot publish, call services or set parameters).
 
+mod observe_support;
+
 mod daemon_support;
 
 use std::collections::{BTreeMap, BTreeSet};
@@ -136,23 +138,7 @@ async fn a_client_subscribes_to_every_channel_and_receives_on_each() {
         }
     }
     let names: BTreeSet<&str> = topics.values().map(String::as_str).collect();
-    for t in [
-        "/session",
-        "/epuck/ir",
-        "/epuck/camera",
-        "/ais/cycle",
-        "/ais/matrices",
-        "/ais/p_image",
-        "/ais/c_image",
-        "/robot/wheels",
-        "/link/timing",
-        "/run/start",
-        "/run/end",
-        "/tf",
-        "/sim/bodies",
-        "/sim/trail",
-        "/sim/world",
-    ] {
+    for t in observe_support::SIM_TOPICS {
         assert!(names.contains(t), "{t} not advertised: {names:?}");
     }
     // Subscribe only: no client publishing, services, parameters or assets.

@@ -1,6 +1,8 @@
 //! `--record FILE.mcap`: a three-run simulator session recorded by the built binary and read
 //! back with the `mcap` crate.
 
+mod observe_support;
+
 mod daemon_support;
 
 use std::collections::BTreeMap;
@@ -104,23 +106,7 @@ fn a_three_run_sim_session_reads_back() {
         }
         topics.insert(ch.topic.clone(), (schema.name.clone(), 0u64, 0u64));
     }
-    for t in [
-        "/session",
-        "/epuck/ir",
-        "/epuck/camera",
-        "/ais/cycle",
-        "/ais/matrices",
-        "/ais/p_image",
-        "/ais/c_image",
-        "/robot/wheels",
-        "/link/timing",
-        "/run/start",
-        "/run/end",
-        "/tf",
-        "/sim/bodies",
-        "/sim/trail",
-        "/sim/world",
-    ] {
+    for t in observe_support::SIM_TOPICS {
         assert!(topics.contains_key(t), "{t} missing from {topics:?}");
     }
     assert_eq!(topics["/epuck/camera"].0, "foxglove.RawImage");
