@@ -524,6 +524,11 @@ pub enum Eq4Scaling {
     /// clamped. Measured worse (the best antibody dominates its column and the idiotypic
     /// network rarely changes it; docs/ltl.md).
     PerAntigen,
+    /// `P_ij = E_ij μ_i / φ_F` with `φ_F = max_ij E_ij μ_i` over the whole file: the paper's
+    /// own reason for φ = 20 (§5.1: "the maximum value E_ij μ_i can take is approximately
+    /// 20") applied to this file's products, so the file's best antibody starts at `p_max`,
+    /// nothing is clamped, and columns keep their relative scale.
+    FileMax,
 }
 
 /// `[ais.seeding]`: how a seeds file becomes the initial paratope matrix (eqs 3, 4; where the
@@ -687,6 +692,23 @@ impl SeedsFile {
         let (v, y) = (self.sets.len(), self.antigens.count());
         let floor = knobs.p_floor.clamp(eq.p_min, eq.p_max);
         let mut out: Vec<Vec<Option<SeededP>>> = vec![vec![None; y]; v];
+        let file_max = {
+            let m = (0..v)
+                .flat_map(|i| {
+                    let mu_i = mu[i];
+                    self.sets[i]
+                        .antibodies
+                        .iter()
+                        .flatten()
+                        .map(move |a| a.e * mu_i)
+                })
+                .fold(f64::NEG_INFINITY, f64::max);
+            if m > 0.0 {
+                m / eq.p_max.max(f64::MIN_POSITIVE)
+            } else {
+                eq.phi
+            }
+        };
         let keys: Vec<Vec<u64>> = (0..v)
             .map(|_| (0..y).map(|_| rng.random::<u64>()).collect())
             .collect();
@@ -722,6 +744,7 @@ impl SeedsFile {
             }
             let phi = match knobs.scaling {
                 Eq4Scaling::Fixed => eq.phi,
+                Eq4Scaling::FileMax => file_max,
                 Eq4Scaling::PerAntigen => {
                     let m = members
                         .iter()
