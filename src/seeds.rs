@@ -537,8 +537,8 @@ pub enum Eq4Scaling {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SeedingConfig {
-    /// φ of eq 4: one constant (`fixed`, the paper and the default) or each antigen's
-    /// largest `E μ` (`per_antigen`).
+    /// φ of eq 4: one constant (`fixed`, the paper and the default), each antigen's largest
+    /// `E μ` (`per_antigen`) or the file's largest `E μ` (`file_max`).
     pub scaling: Eq4Scaling,
     /// Lowest seeded P (paper: 0, the clamp of §5.3). Eq 6 rescales a column
     /// multiplicatively, so a P of exactly 0 stays 0 until that antibody is itself scored,
@@ -1052,6 +1052,22 @@ mod tests {
         for row in &ours {
             assert!((0.25..0.75).contains(&row[2]), "{}", row[2]);
         }
+
+        let file = p_of(
+            &f,
+            &SeedingConfig {
+                scaling: Eq4Scaling::FileMax,
+                ..SeedingConfig::default()
+            },
+            1,
+        );
+        // φ_F = 75, the file's largest E μ (antigen 1, set 0): 1 and 1/3 there; antigen 0
+        // keeps its smaller scale (30 / 75 = 0.4, 10 / 75); antigen 4: 6 / 75 = 0.08 and
+        // 10 / 75, set 1 first; nothing clamps.
+        assert_eq!(file[0][1], 1.0);
+        assert!((file[1][1] - 1.0 / 3.0).abs() < 1e-12);
+        assert!((file[0][0] - 0.4).abs() < 1e-12 && (file[1][0] - 10.0 / 75.0).abs() < 1e-12);
+        assert!((file[0][4] - 0.08).abs() < 1e-12 && (file[1][4] - 10.0 / 75.0).abs() < 1e-12);
     }
 
     #[test]

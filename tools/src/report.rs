@@ -1800,7 +1800,13 @@ fn differences(out: &mut String, ds: &Dataset) {
          parameters (§7), the unseeded systems' random sets (drawn within Table 2 limits), the \
          wheel-speed semantics (§3.2) — each is a [PROPOSED] default.\n\
          5. **Sampling.** 30 trials per cell (as the paper): confidence levels near 99 % flip \
-         with the seed.\n"
+         with the seed.\n\
+         6. **Clamped seeds (H2).** With `[ais.seeding] scaling = \"fixed\"` and products E·μ \
+         far above φ = 20 (our largest E·μ is 7–23 times the paper's ≈ 20), several seeded P of a \
+         column start at 1; any negative score then hands the antigen to the next set, so SRL \
+         rotates among its best antibodies instead of repeating one (the *sets / run · top set* \
+         columns of \"What the controllers did\"). `scaling = \"file_max\"` removes the clamp; \
+         measured in docs/stl.md.\n"
     );
 }
 
@@ -1822,12 +1828,14 @@ pub fn acting_section(out: &mut String, ds: &Dataset, e: Experiment) {
          *pooled* = Σ differences / Σ steps over the world's runs, *per run* = the mean of the \
          runs' rates (Table 8's column). Penalties = the §5.3 adjustments (more than 250 \
          consecutive antigen-0 readings or more than 15 consecutive obstacle readings) per \
-         1000 s of run time.\n",
+         1000 s of run time. *Sets / run · top set*: how many of the five sets answered the \
+         antigen in a run (mean over the runs that met it) and the share of those steps taken \
+         by each run's most-used set; 1.00 · 100 % is a system locked onto one antibody.\n",
         e.name()
     );
     let _ = writeln!(
         out,
-        "| System | Set | World | rate pooled | rate per run | penalties / 1000 s | antigen 0 steps | antigen 1 steps |\n|---|---|---|---|---|---|---|---|"
+        "| System | Set | World | rate pooled | rate per run | penalties / 1000 s | antigen 0 steps | antigen 1 steps | antigen 0 sets / run · top set | antigen 1 sets / run · top set |\n|---|---|---|---|---|---|---|---|---|---|"
     );
     for &(sys, set) in &stl_rows(e) {
         for w in STL_WORLDS {
@@ -1863,9 +1871,37 @@ pub fn acting_section(out: &mut String, ds: &Dataset, e: Experiment) {
                     format!("{:.0} %", 100.0 * by(a) / steps.max(1) as f64)
                 }
             };
+            // Lock-in: per run, how many sets answered the antigen at all, and the share of
+            // its steps taken by each run's most-used set (pooled over runs).
+            let lock = |a: usize| {
+                if crate::trace::ais_system(sys).is_none() {
+                    return "–".to_string();
+                }
+                let (mut runs, mut sets, mut top, mut total) = (0u64, 0u64, 0u64, 0u64);
+                for r in &rs {
+                    let Some(c) = r.acted.get(a) else { continue };
+                    let t: u64 = c.iter().sum();
+                    if t == 0 {
+                        continue;
+                    }
+                    runs += 1;
+                    sets += c.iter().filter(|&&x| x > 0).count() as u64;
+                    top += c.iter().copied().max().unwrap_or(0);
+                    total += t;
+                }
+                if runs == 0 {
+                    "–".to_string()
+                } else {
+                    format!(
+                        "{:.2} · {:.0} %",
+                        sets as f64 / runs as f64,
+                        100.0 * top as f64 / total as f64
+                    )
+                }
+            };
             let _ = writeln!(
                 out,
-                "| {} | {} | {w} | {:.1} % | {:.1} % | {:.2} | {} | {} |",
+                "| {} | {} | {w} | {:.1} % | {:.1} % | {:.2} | {} | {} | {} | {} |",
                 sys.label(),
                 set.label(),
                 100.0 * diffs as f64 / steps.max(1) as f64,
@@ -1876,7 +1912,9 @@ pub fn acting_section(out: &mut String, ds: &Dataset, e: Experiment) {
                     0.0
                 },
                 share(0),
-                share(1)
+                share(1),
+                lock(0),
+                lock(1)
             );
         }
     }
@@ -2138,6 +2176,54 @@ mod tests {
             history: vec![],
             seeds_files: BTreeMap::new(),
         }
+    }
+
+    #[test]
+    fn acting_section_measures_lock_in() {
+        let mut ds = fixed();
+        let acting = |system, trial, a1: Vec<u64>| crate::record::ActingRow {
+            experiment: Experiment::Stl,
+            system,
+            set: SetId::None,
+            world: "world3",
+            trial,
+            file: 0,
+            steps: 100,
+            differences: 10,
+            penalties: 0,
+            first: vec![None; 8],
+            acted: {
+                let mut v = vec![vec![0; 5]; 8];
+                v[0] = vec![50, 0, 0, 0, 0];
+                v[1] = a1;
+                v
+            },
+        };
+        // SRL: one set answers antigen 1 in both runs → 1.00 sets per run, 100 %.
+        // SIE: run 0 uses sets 0, 1 (30 + 10), run 1 uses 0, 2, 4 (20 + 5 + 15):
+        // (2 + 3) / 2 = 2.50 sets per run, top sets (30 + 20) / 80 = 62 %.
+        ds.acting = vec![
+            acting(SystemId::Srl, 0, vec![40, 0, 0, 0, 0]),
+            acting(SystemId::Srl, 1, vec![0, 0, 25, 0, 0]),
+            acting(SystemId::Sie, 0, vec![30, 10, 0, 0, 0]),
+            acting(SystemId::Sie, 1, vec![20, 0, 5, 0, 15]),
+        ];
+        let mut out = String::new();
+        acting_section(&mut out, &ds, Experiment::Stl);
+        let line = |sys: &str| {
+            out.lines()
+                .find(|l| l.starts_with(&format!("| {sys} | - | world3 |")))
+                .unwrap_or_default()
+                .to_string()
+        };
+        assert!(
+            line("SRL").ends_with("| 1.00 · 100 % | 1.00 · 100 % |"),
+            "{out}"
+        );
+        assert!(
+            line("SIE").ends_with("| 1.00 · 100 % | 2.50 · 62 % |"),
+            "{out}"
+        );
     }
 
     #[test]
