@@ -207,7 +207,25 @@ pub fn render_figure(
     title: &str,
 ) -> Result<RgbImage, epuck_plot::FigureError> {
     use epuck_plot::{MapLegend, Mark, RGBColor};
-    let raster = render(sim, opts);
+    let trajectory = [MapLegend {
+        label: "trajectory".to_owned(),
+        colour: RGBColor(255, 140, 0),
+        mark: Mark::Line,
+    }];
+    render_figure_with(sim, opts, &render(sim, opts), title, &trajectory)
+}
+
+/// Frame `raster` — [`render`] of `sim` with `opts`, possibly drawn over (e.g. a trajectory
+/// coloured by what a controller did) — like [`render_figure`]: the world's legend items,
+/// then `trajectory` (what the drawing over it means), then the trajectory's marks.
+pub fn render_figure_with(
+    sim: &Sim,
+    opts: &RenderOptions,
+    raster: &RgbImage,
+    title: &str,
+    trajectory: &[epuck_plot::MapLegend],
+) -> Result<RgbImage, epuck_plot::FigureError> {
+    use epuck_plot::{MapLegend, Mark, RGBColor};
     let b = sim.world().bounds();
     let k = opts.px_per_m.max(10.0);
     let (ox, oy) = (b.min[0] - opts.margin, b.min[1] - opts.margin);
@@ -241,7 +259,14 @@ pub fn render_figure(
     if sim.world().finish.is_some() {
         item("finish line", [220, 30, 30], Mark::Line);
     }
-    item("trajectory", [255, 140, 0], Mark::Line);
+    legend.extend(trajectory.iter().cloned());
+    let mut item = |label: &str, colour: [u8; 3], mark: Mark| {
+        legend.push(MapLegend {
+            label: label.to_owned(),
+            colour: rgb(colour),
+            mark,
+        });
+    };
     item("start", [0, 150, 0], Mark::Ring);
     item("robot at the end", [50, 50, 50], Mark::Disc);
     if !sim.wanderer_poses().is_empty() {
@@ -254,7 +279,7 @@ pub fn render_figure(
     if !tr.ir_collisions.is_empty() {
         item("IR collision", [200, 0, 200], Mark::Cross);
     }
-    epuck_plot::map_figure(&raster, x, y, title, &legend)
+    epuck_plot::map_figure(raster, x, y, title, &legend)
 }
 
 /// Encode an image as PNG bytes.

@@ -13,8 +13,9 @@ use std::time::Duration;
 
 use anyhow::Context;
 use epuck_plot::plotters::prelude::*;
+use epuck_plot::{MapLegend, Mark};
 use epuck_sim::controller::{WanderAvoid, drive};
-use epuck_sim::render::{RenderOptions, encode_png, render, render_figure};
+use epuck_sim::render::{RenderOptions, encode_png, render, render_figure, render_figure_with};
 use epuck_sim::{Sim, World};
 use epuckd::antigen::{AntigenKind, Side};
 use epuckd::config::Config;
@@ -232,7 +233,7 @@ fn render_system(a: &RenderArgs, kind: ControllerKind) -> anyhow::Result<ExitCod
         px_per_m: a.px_per_m,
         ..RenderOptions::default()
     };
-    let mut img = render(&sim, &opts);
+    let img = render(&sim, &opts);
     let by_set = a.colour == Colour::Set && kind != ControllerKind::Hdc;
     let sets = ctl.ais().map_or(0, |c| c.network().sets());
     let diff = ctl.run_difference_rate().rate().unwrap_or(0.0);
@@ -245,8 +246,8 @@ fn render_system(a: &RenderArgs, kind: ControllerKind) -> anyhow::Result<ExitCod
         r.collisions,
         100.0 * diff
     );
-    overlay(
-        &mut img,
+    let img = overlay(
+        &img,
         &sim,
         &opts,
         &points,
@@ -274,11 +275,12 @@ fn render_system(a: &RenderArgs, kind: ControllerKind) -> anyhow::Result<ExitCod
     Ok(ExitCode::SUCCESS)
 }
 
-/// Draw the coloured trajectory, the first sighting of the target and the legend on top of
-/// the simulator's picture (same world → pixel mapping as `epuck_sim::render`).
+/// Draw the coloured trajectory and the first sighting of the target over the simulator's
+/// picture (same world → pixel mapping as `epuck_sim::render`), then frame it like every
+/// world render (axes in metres, scale bar, legend: `render_figure_with`).
 #[allow(clippy::too_many_arguments)]
 fn overlay(
-    img: &mut image::RgbImage,
+    raster: &image::RgbImage,
     sim: &Sim,
     opts: &RenderOptions,
     points: &[TracePoint],
@@ -286,16 +288,10 @@ fn overlay(
     by_set: bool,
     sets: usize,
     title: &str,
-) -> anyhow::Result<()> {
+) -> anyhow::Result<image::RgbImage> {
     epuck_plot::init();
+    let mut img = raster.clone();
     let (w, h) = img.dimensions();
-    // the legend goes in a panel to the right of the map
-    let panel = 340u32;
-    let full_h = h.max(260);
-    let mut canvas = image::RgbImage::from_pixel(w + panel, full_h, image::Rgb([255, 255, 255]));
-    image::imageops::replace(&mut canvas, &*img, 0, 0);
-    *img = canvas;
-    let (fw, fh) = img.dimensions();
     let b = sim.world().bounds();
     let k = opts.px_per_m.max(10.0);
     let (ox, oy) = (b.min[0] - opts.margin, b.min[1] - opts.margin);
@@ -306,7 +302,6 @@ fn overlay(
         )
     };
     let err = |e: DrawingAreaErrorKind<_>| anyhow::anyhow!("drawing: {e}");
-    let root = BitMapBackend::with_buffer(img.as_mut(), (fw, fh)).into_drawing_area();
     let colour_of = |p: &TracePoint| -> RGBColor {
         if by_set {
             p.record
@@ -316,66 +311,52 @@ fn overlay(
             antigen_style(AntigenKind::from_code(p.record.antigen, scheme)).0
         }
     };
-    for pair in points.windows(2) {
-        let (a, c) = (&pair[0], &pair[1]);
-        root.draw(&PathElement::new(
-            vec![to_px(a.pose.x, a.pose.y), to_px(c.pose.x, c.pose.y)],
-            colour_of(a).stroke_width(3),
-        ))
-        .map_err(err)?;
-    }
-    if let Some(p) = points.iter().find(|p| p.record.antigen == 1) {
-        let c = to_px(p.pose.x, p.pose.y);
-        root.draw(&Circle::new(c, 9, BLACK.stroke_width(2)))
-            .map_err(err)?;
-        root.draw(&Circle::new(c, 5, RGBColor(0, 90, 255).filled()))
-            .map_err(err)?;
-    }
-    // legend
-    let mut entries: Vec<(RGBColor, String)> = Vec::new();
-    if by_set {
-        for s in 0..sets {
-            entries.push((
-                SET_COLOURS[s % SET_COLOURS.len()],
-                format!("set {s} acts (β)"),
-            ));
-        }
-    } else {
-        for code in 0..scheme.count() as u8 {
-            let (c, l) = antigen_style(AntigenKind::from_code(code, scheme));
-            entries.push((c, format!("antigen {l}")));
-        }
-    }
-    let marks = [
-        (RGBColor(0, 90, 255), "target first seen (ringed dot)"),
-        (RGBColor(200, 0, 200), "IR collision (cross)"),
-        (RGBColor(230, 0, 0), "contact (ring)"),
-        (RGBColor(0, 150, 0), "start (green ring)"),
-    ];
-    let line_h = 16;
-    let x0 = w as i32 + 8;
-    let font = (epuck_plot::FONT, 12).into_font();
-    // the title, wrapped at its first comma
-    let (t1, t2) = title.split_once(": ").unwrap_or((title, ""));
-    root.draw(&Text::new(format!("{t1}:"), (x0, 8), font.clone()))
-        .map_err(err)?;
-    root.draw(&Text::new(t2.to_string(), (x0, 8 + line_h), font.clone()))
-        .map_err(err)?;
-    let mut y = 8 + 3 * line_h;
-    for (c, l) in entries
-        .iter()
-        .map(|(c, l)| (*c, l.as_str()))
-        .chain(marks.iter().map(|(c, l)| (*c, *l)))
+    let first_seen = RGBColor(0, 90, 255);
     {
-        root.draw(&Rectangle::new(
-            [(x0, y + 2), (x0 + 20, y + 10)],
-            c.filled(),
-        ))
-        .map_err(err)?;
-        root.draw(&Text::new(l.to_string(), (x0 + 26, y), font.clone()))
+        let root = BitMapBackend::with_buffer(img.as_mut(), (w, h)).into_drawing_area();
+        for pair in points.windows(2) {
+            let (a, c) = (&pair[0], &pair[1]);
+            root.draw(&PathElement::new(
+                vec![to_px(a.pose.x, a.pose.y), to_px(c.pose.x, c.pose.y)],
+                colour_of(a).stroke_width(3),
+            ))
             .map_err(err)?;
-        y += line_h;
+        }
+        if let Some(p) = points.iter().find(|p| p.record.antigen == 1) {
+            let c = to_px(p.pose.x, p.pose.y);
+            root.draw(&Circle::new(c, 9, BLACK.stroke_width(2)))
+                .map_err(err)?;
+            root.draw(&Circle::new(c, 5, first_seen.filled()))
+                .map_err(err)?;
+        }
+        root.present().map_err(err)?;
     }
-    root.present().map_err(err)?;
-    Ok(())
+    let line = |colour: RGBColor, label: String| MapLegend {
+        label,
+        colour,
+        mark: Mark::Line,
+    };
+    let mut legend: Vec<MapLegend> = if by_set {
+        (0..sets)
+            .map(|s| {
+                line(
+                    SET_COLOURS[s % SET_COLOURS.len()],
+                    format!("set {s} acts (β)"),
+                )
+            })
+            .collect()
+    } else {
+        (0..scheme.count() as u8)
+            .map(|code| {
+                let (c, l) = antigen_style(AntigenKind::from_code(code, scheme));
+                line(c, format!("antigen {l}"))
+            })
+            .collect()
+    };
+    legend.push(MapLegend {
+        label: "target first seen".into(),
+        colour: first_seen,
+        mark: Mark::Disc,
+    });
+    render_figure_with(sim, opts, &img, title, &legend).context("framing the picture")
 }
