@@ -151,3 +151,19 @@ fn paper_literal_config_has_the_papers_constants() {
     d.ais.k3 = 0.0;
     assert_eq!(c, d);
 }
+
+/// `config/unclamped-seeds.toml` (docs/stl.md) loads and differs from the defaults in exactly
+/// its four knobs: φ of eq 4 from the file, k3, k1, k2.
+#[test]
+fn unclamped_seeds_config_differs_in_its_four_knobs() {
+    use epuckd::seeds::Eq4Scaling;
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/unclamped-seeds.toml");
+    let c = Config::load(&path).unwrap();
+    assert_eq!(c.ais.seeding.scaling, Eq4Scaling::FileMax);
+    assert_eq!((c.ais.k3, c.ais.k1, c.ais.k2), (0.3, 1.5, 2.0));
+    let mut d = Config::default();
+    assert_ne!(d.ais.seeding.scaling, Eq4Scaling::FileMax);
+    d.ais.seeding.scaling = Eq4Scaling::FileMax;
+    (d.ais.k3, d.ais.k1, d.ais.k2) = (0.3, 1.5, 2.0);
+    assert_eq!(c, d);
+}

@@ -49,7 +49,8 @@ fn one_file() -> u8 {
 }
 
 /// The STL constants of `cfg` that differ from the paper's text: eq 7's b and k3, eqs 9–10's
-/// k1 and k2 (§6.4), the self-interaction of eqs 9–10 (§5.2) and the HDC's target tracking (§3).
+/// k1 and k2 (§6.4), the self-interaction of eqs 9–10 (§5.2), the HDC's target tracking (§3)
+/// and eq 4's φ when it is not the one constant (§5.1).
 pub fn paper_deviations(cfg: &epuckd::config::Config) -> Vec<String> {
     let mut out = Vec::new();
     for (k, v, p) in [
@@ -69,6 +70,16 @@ pub fn paper_deviations(cfg: &epuckd::config::Config) -> Vec<String> {
     }
     if cfg.hdc.track_target {
         out.push("hdc.track_target = true (paper §3: the HDC only wanders)".into());
+    }
+    let scaling = match cfg.ais.seeding.scaling {
+        epuckd::seeds::Eq4Scaling::Fixed => None,
+        epuckd::seeds::Eq4Scaling::PerAntigen => Some("per_antigen"),
+        epuckd::seeds::Eq4Scaling::FileMax => Some("file_max"),
+    };
+    if let Some(name) = scaling {
+        out.push(format!(
+            "ais.seeding.scaling = \"{name}\" (paper §5.1: P = E·μ / 20 for every antibody)"
+        ));
     }
     out
 }
