@@ -397,15 +397,16 @@ impl Default for AntibodyConfig {
 }
 
 impl AntibodyConfig {
-    /// Check values; the error names the key.
+    /// Check values; the error names the key as `antibody.key = value` and the allowed
+    /// interval. `speed_scale` has no upper bound: commands saturate at the robot's limit.
     pub fn validate(&self) -> Result<(), String> {
-        if !(self.speed_scale.is_finite() && self.speed_scale > 0.0) {
-            return Err(format!(
-                "antibody.speed_scale = {} must be a positive number",
-                self.speed_scale
-            ));
-        }
-        Ok(())
+        crate::config::check::interval(
+            "antibody.speed_scale",
+            self.speed_scale,
+            0.0,
+            f64::INFINITY,
+            false,
+        )
     }
 }
 
@@ -834,6 +835,35 @@ mod tests {
         assert!((f(straight) - 0.40).abs() < 0.02);
         assert!((f(l) - 0.15).abs() < 0.02);
         assert!((f(r) - 0.45).abs() < 0.02);
+    }
+
+    #[test]
+    fn config_speed_scale_range_named() {
+        AntibodyConfig::default().validate().unwrap();
+        for (v, want) in [
+            (
+                0.0,
+                "antibody.speed_scale = 0 is outside its allowed interval (0, ∞)",
+            ),
+            (
+                -1.0,
+                "antibody.speed_scale = -1 is outside its allowed interval (0, ∞)",
+            ),
+            (
+                f64::NAN,
+                "antibody.speed_scale = NaN must be a finite number",
+            ),
+            (
+                f64::INFINITY,
+                "antibody.speed_scale = inf must be a finite number",
+            ),
+        ] {
+            let c = AntibodyConfig {
+                speed_scale: v,
+                ..AntibodyConfig::default()
+            };
+            assert_eq!(c.validate().unwrap_err(), want);
+        }
     }
 
     #[test]

@@ -298,18 +298,47 @@ impl Default for PerceptionConfig {
     }
 }
 
+/// The largest IR proximity reading (12-bit, [`SensorFrame::proximity`](crate::frame::SensorFrame::proximity)).
+const IR_MAX: u64 = 4095;
+
 impl PerceptionConfig {
-    /// Check cross-field consistency; the error names the key.
+    /// Check every threshold's range and cross-field consistency; the error names the key as
+    /// `perception.key = value` and the allowed interval. `blue_min` and `blue_dominance` are
+    /// `u8` (0..=255), so a larger value is a parse error naming the line.
     pub fn validate(&self) -> Result<(), String> {
-        if self.obstacle_threshold == 0 {
-            return Err("perception.obstacle_threshold must be > 0".into());
-        }
+        use crate::config::check::integer;
+        // IR readings are 0..=4095 (frame.rs): a threshold above 4095 never fires.
+        integer(
+            "perception.obstacle_threshold",
+            self.obstacle_threshold.into(),
+            1,
+            Some(IR_MAX),
+        )?;
+        integer(
+            "perception.collision_threshold",
+            self.collision_threshold.into(),
+            1,
+            Some(IR_MAX),
+        )?;
         if self.collision_threshold <= self.obstacle_threshold {
             return Err(format!(
                 "perception.collision_threshold = {} must be above perception.obstacle_threshold = {}",
                 self.collision_threshold, self.obstacle_threshold
             ));
         }
+        integer(
+            "perception.near_left_right_min",
+            self.near_left_right_min.into(),
+            0,
+            Some(IR_MAX),
+        )?;
+        // Exclusive upper bound: 4096 admits a reading of 4095.
+        integer(
+            "perception.near_left_right_max",
+            self.near_left_right_max.into(),
+            1,
+            Some(IR_MAX + 1),
+        )?;
         if self.near_left_right_max <= self.near_left_right_min {
             return Err(format!(
                 "perception.near_left_right_max = {} must be above perception.near_left_right_min = {}",
@@ -330,6 +359,8 @@ impl PerceptionConfig {
                 return Err(format!("perception.{key} = {v} must be an IR index 0..=7"));
             }
         }
+        // A blob of 0 pixels is no blob (perceive treats 0 as 1).
+        integer("perception.min_blob_px", self.min_blob_px.into(), 1, None)?;
         if self.stop_frames == 0 {
             return Err("perception.stop_frames must be ≥ 1".into());
         }
@@ -800,5 +831,76 @@ mod tests {
         };
         assert!(bad.validate().unwrap_err().contains("collision_threshold"));
         assert!(PerceptionConfig::default().validate().is_ok());
+    }
+
+    #[test]
+    fn config_ranges_name_key_and_interval() {
+        let d = PerceptionConfig::default;
+        let cases = [
+            (
+                PerceptionConfig {
+                    obstacle_threshold: 0,
+                    ..d()
+                },
+                "perception.obstacle_threshold = 0 is outside its allowed interval [1, 4095]",
+            ),
+            (
+                PerceptionConfig {
+                    collision_threshold: 5000,
+                    ..d()
+                },
+                "perception.collision_threshold = 5000 is outside its allowed interval [1, 4095]",
+            ),
+            (
+                PerceptionConfig {
+                    near_left_right_min: 4096,
+                    near_left_right_max: 5000,
+                    ..d()
+                },
+                "perception.near_left_right_min = 4096",
+            ),
+            (
+                PerceptionConfig {
+                    near_left_right_max: 4097,
+                    ..d()
+                },
+                "perception.near_left_right_max = 4097 is outside its allowed interval [1, 4096]",
+            ),
+            (
+                PerceptionConfig {
+                    min_blob_px: 0,
+                    ..d()
+                },
+                "perception.min_blob_px = 0 is outside its allowed interval [1, ∞)",
+            ),
+            (
+                PerceptionConfig {
+                    stop_frames: 0,
+                    ..d()
+                },
+                "perception.stop_frames must be ≥ 1",
+            ),
+            (
+                PerceptionConfig {
+                    near_left_right_right_sensor: 8,
+                    ..d()
+                },
+                "perception.near_left_right_right_sensor = 8",
+            ),
+        ];
+        for (cfg, want) in cases {
+            let e = cfg.validate().unwrap_err();
+            assert!(e.starts_with(want), "{e}");
+        }
+        // the edges are allowed
+        PerceptionConfig {
+            obstacle_threshold: 1,
+            collision_threshold: 4095,
+            near_left_right_min: 0,
+            near_left_right_max: 4096,
+            ..d()
+        }
+        .validate()
+        .unwrap();
     }
 }

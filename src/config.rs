@@ -93,14 +93,23 @@ impl Config {
     /// Parse and validate TOML text; `origin` names the source in errors.
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Config, ConfigError> {
         let cfg: Config = toml::from_str(text).map_err(|e| {
-            let (line, table) = match e.span() {
+            let (line, table, key) = match e.span() {
                 Some(span) => {
                     let before = text.get(..span.start).unwrap_or(text);
-                    (before.matches('\n').count() + 1, enclosing_table(before))
+                    (
+                        before.matches('\n').count() + 1,
+                        enclosing_table(before),
+                        key_of_value(before),
+                    )
                 }
-                None => (0, None),
+                None => (0, None, None),
             };
             let mut msg = e.message().trim().replace('\n', " ");
+            // A wrongly typed or out-of-type-range value (`blue_min = 300` for a u8): the
+            // message names the value only, so name its key.
+            if let Some(k) = key.filter(|k| !msg.contains(k.as_str())) {
+                msg = format!("{k}: {msg}");
+            }
             if let Some(t) = table {
                 msg = format!("in [{t}]: {msg}");
             }
@@ -131,6 +140,68 @@ impl Config {
     pub fn to_toml_string(&self) -> String {
         toml::to_string(self).unwrap_or_default()
     }
+}
+
+/// Range checks for the sections' own `validate` functions: each returns one line naming the
+/// key as `section.key = value` and the allowed interval, in the words of
+/// [`AisConfig::validate`](crate::ais::AisConfig::validate).
+pub(crate) mod check {
+    /// `key = v` must be a finite number (not NaN or ±∞).
+    pub(crate) fn finite(key: &str, v: f64) -> Result<(), String> {
+        if v.is_finite() {
+            Ok(())
+        } else {
+            Err(format!("{key} = {v} must be a finite number"))
+        }
+    }
+
+    /// `key = v` must be finite and in `[lo, hi]` (`(lo, hi]` when `!lo_closed`); an
+    /// infinite `hi` is written `∞` and leaves the interval open above.
+    pub(crate) fn interval(
+        key: &str,
+        v: f64,
+        lo: f64,
+        hi: f64,
+        lo_closed: bool,
+    ) -> Result<(), String> {
+        finite(key, v)?;
+        let above_lo = if lo_closed { v >= lo } else { v > lo };
+        if above_lo && v <= hi {
+            return Ok(());
+        }
+        let open = if lo_closed { '[' } else { '(' };
+        let (hi, close) = if hi.is_infinite() {
+            ("∞".to_string(), ')')
+        } else {
+            (hi.to_string(), ']')
+        };
+        Err(format!(
+            "{key} = {v} is outside its allowed interval {open}{lo}, {hi}{close}"
+        ))
+    }
+
+    /// `key = v` must be an integer in `[lo, hi]` (`hi = None`: no upper bound).
+    pub(crate) fn integer(key: &str, v: u64, lo: u64, hi: Option<u64>) -> Result<(), String> {
+        if v >= lo && hi.is_none_or(|h| v <= h) {
+            return Ok(());
+        }
+        let hi = hi.map_or("∞)".to_string(), |h| format!("{h}]"));
+        Err(format!(
+            "{key} = {v} is outside its allowed interval [{lo}, {hi}"
+        ))
+    }
+}
+
+/// The key whose value starts at the error position: `before` (the text up to it) ends
+/// with `key =` on the same line.
+fn key_of_value(before: &str) -> Option<String> {
+    let line = before.rsplit('\n').next().unwrap_or(before).trim_end();
+    let lhs = line.strip_suffix('=')?.trim_end();
+    let start = lhs
+        .rfind(|c: char| !(c.is_ascii_alphanumeric() || c == '_' || c == '-'))
+        .map_or(0, |i| i + 1);
+    let key = &lhs[start..];
+    (!key.is_empty()).then(|| key.to_string())
 }
 
 /// The last `[table]` header before the error position.
@@ -183,6 +254,130 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("ais.p_min"), "{e}");
+    }
+
+    #[test]
+    fn defaults_and_shipped_files_validate() {
+        Config::default().validate().unwrap();
+        Config::builtin().unwrap();
+        let literal = include_str!("../config/paper-literal.toml");
+        Config::from_toml_str(literal, "config/paper-literal.toml").unwrap();
+    }
+
+    /// One out-of-range knob per section: one line naming the file, `section.key = value`
+    /// and the allowed interval.
+    #[test]
+    fn out_of_range_knob_of_every_section_named() {
+        for (text, want) in [
+            (
+                "[perception]\nstop_frames = 0\n",
+                "perception.stop_frames must be ≥ 1",
+            ),
+            (
+                "[perception]\ncollision_threshold = 9000\n",
+                "perception.collision_threshold = 9000 is outside its allowed interval [1, 4095]",
+            ),
+            (
+                "[antibody]\nspeed_scale = -1.0\n",
+                "antibody.speed_scale = -1 is outside its allowed interval (0, ∞)",
+            ),
+            (
+                "[rl.target_kept_points]\ncentre = -inf\n",
+                "rl.target_kept_points.centre = -inf must be a finite number",
+            ),
+            (
+                "[rl.obstacle]\nmin = 0.6\n",
+                "rl.obstacle.min = 0.6 must not exceed rl.obstacle.max = 0.5",
+            ),
+            (
+                "[rl.obstacle]\nvmax_tolerance = -0.1\n",
+                "rl.obstacle.vmax_tolerance = -0.1 is outside its allowed interval [0, ∞)",
+            ),
+            (
+                "[ais]\nk3 = 2.0\n",
+                "ais.k3 = 2 is outside its allowed interval [0, 1]",
+            ),
+            (
+                "[hdc]\nwander_speed = 1200\n",
+                "hdc.wander_speed = 1200 is outside its allowed interval [0, 1000]",
+            ),
+            (
+                "[hdc]\nnear_angle = 250\n",
+                "hdc.near_angle = 250 is outside its allowed interval [0, 200]",
+            ),
+        ] {
+            let e = Config::from_toml_str(text, "t.toml")
+                .unwrap_err()
+                .to_string();
+            assert_eq!(e, format!("config t.toml: {want}"), "{text:?}");
+        }
+        // [rl.ltl] and [rl.stl] must be given whole (their fields have no serde default), so
+        // these go through a complete file
+        type Edit = fn(&mut Config);
+        let cases: [(Edit, &str); 2] = [
+            (
+                |c| c.rl.ltl.obstacle_scale = f64::NAN,
+                "rl.ltl.obstacle_scale = NaN must be a finite number",
+            ),
+            (
+                |c| c.rl.stl.seen_to_unseen = f64::INFINITY,
+                "rl.stl.seen_to_unseen = inf must be a finite number",
+            ),
+        ];
+        for (f, want) in cases {
+            let mut c = Config::default();
+            f(&mut c);
+            let e = Config::from_toml_str(&c.to_toml_string(), "t.toml")
+                .unwrap_err()
+                .to_string();
+            assert_eq!(e, format!("config t.toml: {want}"));
+        }
+    }
+
+    /// `u8` knobs above 255 (and negative unsigned ones) fail to parse, naming the line, the
+    /// table and the key.
+    #[test]
+    fn u8_knob_above_255_is_a_parse_error_naming_line_and_key() {
+        let e = Config::from_toml_str("[perception]\nblue_min = 300\n", "t.toml")
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            e,
+            "config t.toml: line 2: in [perception]: blue_min: invalid value: integer `300`, expected u8"
+        );
+        let e = Config::from_toml_str("[hdc]\nnear_angle = -5\n", "t.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("in [hdc]: near_angle: "), "{e}");
+    }
+
+    #[test]
+    fn check_helpers_write_the_interval() {
+        use super::check::{finite, integer, interval};
+        assert!(finite("a.b", 1.0).is_ok());
+        assert_eq!(
+            finite("a.b", f64::NAN).unwrap_err(),
+            "a.b = NaN must be a finite number"
+        );
+        assert_eq!(
+            interval("a.b", 2.0, 0.0, 1.0, true).unwrap_err(),
+            "a.b = 2 is outside its allowed interval [0, 1]"
+        );
+        assert_eq!(
+            interval("a.b", 0.0, 0.0, f64::INFINITY, false).unwrap_err(),
+            "a.b = 0 is outside its allowed interval (0, ∞)"
+        );
+        assert!(interval("a.b", 0.0, 0.0, 1.0, true).is_ok());
+        assert!(interval("a.b", 1.0, 0.0, 1.0, true).is_ok());
+        assert_eq!(
+            integer("a.b", 0, 1, None).unwrap_err(),
+            "a.b = 0 is outside its allowed interval [1, ∞)"
+        );
+        assert_eq!(
+            integer("a.b", 11, 1, Some(10)).unwrap_err(),
+            "a.b = 11 is outside its allowed interval [1, 10]"
+        );
+        assert!(integer("a.b", 10, 1, Some(10)).is_ok());
     }
 
     #[test]

@@ -86,18 +86,61 @@ impl Default for HdcConfig {
 }
 
 impl HdcConfig {
-    /// Check values; the error names the key.
+    /// Check values; the error names the key as `hdc.key = value` and the allowed interval:
+    /// speeds in [0, [`HdcConfig::MAX_SPEED`]] (the e-puck1's ±1000 steps/s at
+    /// `antibody.speed_scale = 1`), turn frequencies in [0, 100] %, turn angles in
+    /// [0, [`HdcConfig::MAX_ANGLE`]] % and `collision_hold_steps` ≥ 1 (the escape step
+    /// itself is always taken, so 0 would mean 1).
     pub fn validate(&self) -> Result<(), String> {
+        use crate::config::check::integer;
+        for (k, v) in [
+            ("wander_speed", self.wander_speed),
+            ("track_speed", self.track_speed),
+            ("near_speed", self.near_speed),
+            ("rear_speed", self.rear_speed),
+            ("collision_speed", self.collision_speed),
+        ] {
+            integer(
+                &format!("hdc.{k}"),
+                v.into(),
+                0,
+                Some(Self::MAX_SPEED.into()),
+            )?;
+        }
         for (k, v) in [
             ("wander_left_frequency", self.wander_left_frequency),
             ("wander_right_frequency", self.wander_right_frequency),
         ] {
-            if v > 100 {
-                return Err(format!("hdc.{k} = {v} must be a percentage 0..=100"));
-            }
+            integer(&format!("hdc.{k}"), v.into(), 0, Some(100))?;
         }
-        Ok(())
+        for (k, v) in [
+            ("wander_left_angle", self.wander_left_angle),
+            ("wander_right_angle", self.wander_right_angle),
+            ("track_angle", self.track_angle),
+            ("near_angle", self.near_angle),
+            ("collision_angle", self.collision_angle),
+        ] {
+            integer(
+                &format!("hdc.{k}"),
+                v.into(),
+                0,
+                Some(Self::MAX_ANGLE.into()),
+            )?;
+        }
+        integer(
+            "hdc.collision_hold_steps",
+            self.collision_hold_steps.into(),
+            1,
+            None,
+        )
     }
+
+    /// Largest speed S: the e-puck1's firmware limit in steps/s (frame.rs).
+    pub const MAX_SPEED: u16 = 1000;
+
+    /// Largest turn angle A, %: a cut of 200 % runs the slowed wheel at −S, the most Table 2
+    /// allows (forward and reverse turns).
+    pub const MAX_ANGLE: u16 = 200;
 }
 
 /// The HDC's decision logic (no RNG, no I/O): which behaviour to run for a percept.
@@ -301,6 +344,61 @@ mod tests {
         let turn: f64 = tl.iter().map(|w| w.right - w.left).sum();
         assert!(turn > 0.0, "tracking should turn left: {turn}");
         assert_ne!(tl, left);
+    }
+
+    #[test]
+    fn config_ranges_name_key_and_interval() {
+        HdcConfig::default().validate().unwrap();
+        let d = HdcConfig::default;
+        let cases = [
+            (
+                HdcConfig {
+                    wander_speed: 1001,
+                    ..d()
+                },
+                "hdc.wander_speed = 1001 is outside its allowed interval [0, 1000]",
+            ),
+            (
+                HdcConfig {
+                    collision_speed: 5000,
+                    ..d()
+                },
+                "hdc.collision_speed = 5000 is outside its allowed interval [0, 1000]",
+            ),
+            (
+                HdcConfig {
+                    wander_right_frequency: 101,
+                    ..d()
+                },
+                "hdc.wander_right_frequency = 101 is outside its allowed interval [0, 100]",
+            ),
+            (
+                HdcConfig {
+                    near_angle: 201,
+                    ..d()
+                },
+                "hdc.near_angle = 201 is outside its allowed interval [0, 200]",
+            ),
+            (
+                HdcConfig {
+                    collision_hold_steps: 0,
+                    ..d()
+                },
+                "hdc.collision_hold_steps = 0 is outside its allowed interval [1, ∞)",
+            ),
+        ];
+        for (cfg, want) in cases {
+            assert_eq!(cfg.validate().unwrap_err(), want);
+        }
+        HdcConfig {
+            wander_speed: 1000,
+            near_angle: 200,
+            wander_left_frequency: 100,
+            collision_hold_steps: 1,
+            ..d()
+        }
+        .validate()
+        .unwrap();
     }
 
     #[test]

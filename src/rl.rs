@@ -220,21 +220,80 @@ impl Default for RlConfig {
 }
 
 impl RlConfig {
-    /// Check values; the error names the key.
+    /// Check values; the error names the key as `rl.table.key = value` and, for the ranged
+    /// ones, the allowed interval. Every score, step and point must be finite (their signs are
+    /// free: they are the experiment); the multipliers `target_kept_scale`, `obstacle_scale`
+    /// and `near_left_right_factor` and the fraction `vmax_tolerance` must be ≥ 0 (a negative
+    /// one would turn the rule's direction around), and `obstacle.min ≤ obstacle.max`.
     pub fn validate(&self) -> Result<(), String> {
+        use crate::config::check::{finite, interval};
+        let inf = f64::INFINITY;
+        for (name, t) in [("ltl", &self.ltl), ("stl", &self.stl)] {
+            for (k, v) in [
+                ("unseen_to_unseen", t.unseen_to_unseen),
+                ("seen_to_unseen", t.seen_to_unseen),
+                ("obstacle_to_unseen", t.obstacle_to_unseen),
+                ("unseen_to_seen", t.unseen_to_seen),
+                ("obstacle_to_seen", t.obstacle_to_seen),
+                ("unseen_to_obstacle", t.unseen_to_obstacle),
+                ("seen_to_obstacle", t.seen_to_obstacle),
+            ] {
+                finite(&format!("rl.{name}.{k}"), v)?;
+            }
+            for (k, v) in [
+                ("target_kept_scale", t.target_kept_scale),
+                ("obstacle_scale", t.obstacle_scale),
+            ] {
+                interval(&format!("rl.{name}.{k}"), v, 0.0, inf, true)?;
+            }
+        }
+        let p = &self.target_kept_points;
+        for (k, v) in [
+            ("centre", p.centre),
+            ("left_centre", p.left_centre),
+            ("towards", p.towards),
+            ("steady", p.steady),
+            ("away", p.away),
+            ("position_max", p.position_max),
+        ] {
+            finite(&format!("rl.target_kept_points.{k}"), v)?;
+        }
+        let o = &self.obstacle;
+        for (k, v) in [
+            ("orientation_step", o.orientation_step),
+            ("vmax_step", o.vmax_step),
+            ("collision_to_near", o.collision_to_near),
+            ("near_to_collision", o.near_to_collision),
+            ("collision_to_collision", o.collision_to_collision),
+            ("near_to_near", o.near_to_near),
+            ("near_tally_step", o.near_tally_step),
+            ("collision_tally_step", o.collision_tally_step),
+            // f64::clamp panics on a NaN bound
+            ("min", o.min),
+            ("max", o.max),
+        ] {
+            finite(&format!("rl.obstacle.{k}"), v)?;
+        }
+        interval(
+            "rl.obstacle.near_left_right_factor",
+            o.near_left_right_factor,
+            0.0,
+            inf,
+            true,
+        )?;
         if self.obstacle.min > self.obstacle.max {
             return Err(format!(
                 "rl.obstacle.min = {} must not exceed rl.obstacle.max = {}",
                 self.obstacle.min, self.obstacle.max
             ));
         }
-        if self.obstacle.vmax_tolerance.is_nan() || self.obstacle.vmax_tolerance < 0.0 {
-            return Err(format!(
-                "rl.obstacle.vmax_tolerance = {} must be ≥ 0",
-                self.obstacle.vmax_tolerance
-            ));
-        }
-        Ok(())
+        interval(
+            "rl.obstacle.vmax_tolerance",
+            o.vmax_tolerance,
+            0.0,
+            inf,
+            true,
+        )
     }
 
     /// The table of `phase`.
@@ -562,6 +621,58 @@ mod tests {
         // 5 → 0 / 1 use the ordinary obstacle rows
         assert!((s.score(&lr, &target(U)) - 0.10).abs() < 1e-12);
         assert!((s.score(&lr, &target(Some(7))) - 0.20).abs() < 1e-12);
+    }
+
+    #[test]
+    fn config_validation_names_key_and_interval() {
+        RlConfig::default().validate().unwrap();
+        type Edit = fn(&mut RlConfig);
+        let bad = |f: Edit| {
+            let mut c = RlConfig::default();
+            f(&mut c);
+            c.validate().unwrap_err()
+        };
+        let cases: [(Edit, &str); 9] = [
+            (
+                |c| c.ltl.seen_to_unseen = f64::NAN,
+                "rl.ltl.seen_to_unseen = NaN must be a finite number",
+            ),
+            (
+                |c| c.stl.obstacle_to_seen = f64::INFINITY,
+                "rl.stl.obstacle_to_seen = inf must be a finite number",
+            ),
+            (
+                |c| c.ltl.obstacle_scale = -100.0,
+                "rl.ltl.obstacle_scale = -100 is outside its allowed interval [0, ∞)",
+            ),
+            (
+                |c| c.stl.target_kept_scale = f64::NAN,
+                "rl.stl.target_kept_scale = NaN must be a finite number",
+            ),
+            (
+                |c| c.target_kept_points.towards = f64::NEG_INFINITY,
+                "rl.target_kept_points.towards = -inf must be a finite number",
+            ),
+            (
+                |c| c.obstacle.min = f64::NAN,
+                "rl.obstacle.min = NaN must be a finite number",
+            ),
+            (
+                |c| c.obstacle.min = 0.6,
+                "rl.obstacle.min = 0.6 must not exceed rl.obstacle.max = 0.5",
+            ),
+            (
+                |c| c.obstacle.vmax_tolerance = -0.05,
+                "rl.obstacle.vmax_tolerance = -0.05 is outside its allowed interval [0, ∞)",
+            ),
+            (
+                |c| c.obstacle.near_left_right_factor = -3.0,
+                "rl.obstacle.near_left_right_factor = -3 is outside its allowed interval [0, ∞)",
+            ),
+        ];
+        for (f, want) in cases {
+            assert_eq!(bad(f), want);
+        }
     }
 
     #[test]
