@@ -230,6 +230,31 @@ fn nine_antigens_and_bad_arguments() {
     assert!(!o.status.success());
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(e.contains("mutation_rat") && e.contains("bad.toml"), "{e}");
+    // out-of-range knobs of [ga] and [eval]: one line naming the file, the key and the range
+    for (text, want) in [
+        (
+            "[ga]\nmutation_rate = 1.5\n",
+            "ga.mutation_rate = 1.5: must be in [0, 1]",
+        ),
+        (
+            "[eval.ltl.perception]\nstop_frames = 0\n",
+            "eval.ltl.perception.stop_frames must be ≥ 1",
+        ),
+        (
+            "[eval.ltl.rl.obstacle]\nmin = 1.0\n",
+            "eval.ltl.rl.obstacle.min = 1 must not exceed eval.ltl.rl.obstacle.max = 0.5",
+        ),
+    ] {
+        std::fs::write(d.join("range.toml"), text).unwrap();
+        let o = Command::new(env!("CARGO_BIN_EXE_epuckd"))
+            .current_dir(d)
+            .args(["evolve", "--quiet", "--config", "range.toml"])
+            .output()
+            .unwrap();
+        assert!(!o.status.success());
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert!(e.contains("range.toml") && e.contains(want), "{e}");
+    }
 }
 
 fn image_size(p: &Path) -> u64 {

@@ -149,6 +149,13 @@ fn load_config(path: Option<&Path>) -> anyhow::Result<EvolveConfig> {
         .with_context(|| format!("cannot read config {}", path.display()))?;
     let cfg: EvolveConfig = toml::from_str(&text)
         .map_err(|e| anyhow::anyhow!("config {}: {}", path.display(), e.message()))?;
+    // Out-of-range knobs: one line naming the file and the key (`ga.x = …`, `eval.…`).
+    if let Err(e) = cfg.ga.validate() {
+        anyhow::bail!("config {}: {e}", path.display());
+    }
+    if let Err(e) = cfg.eval.validate() {
+        anyhow::bail!("config {}: {e}", path.display());
+    }
     Ok(cfg)
 }
 

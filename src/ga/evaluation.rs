@@ -84,6 +84,37 @@ pub struct EvalConfig {
     pub collisions: CollisionCount,
 }
 
+impl EvalConfig {
+    /// Check the `[eval]` knobs: the controller's `[eval.ltl.perception]`, `[eval.ltl.rl]`
+    /// and `[eval.ltl.antibody]` with the core's checks, and the camera (width and height
+    /// ≥ 1, the field of view in (0, π)). The error names the key as
+    /// `eval.ltl.perception.key = value` (or `eval.camera.key = value`) and the allowed
+    /// interval. The simulator's `[eval.sim]` is not checked here.
+    pub fn validate(&self) -> Result<(), String> {
+        // The core's messages name `section.key`; here every key is under `eval.ltl.`.
+        let within = |sec: &str| {
+            let sec = format!("{sec}.");
+            move |e: String| e.replace(&sec, &format!("eval.ltl.{sec}"))
+        };
+        self.ltl
+            .perception
+            .validate()
+            .map_err(within("perception"))?;
+        self.ltl.rl.validate().map_err(within("rl"))?;
+        self.ltl.antibody.validate().map_err(within("antibody"))?;
+        use crate::config::check::integer;
+        integer("eval.camera.width", self.camera.width.into(), 1, None)?;
+        integer("eval.camera.height", self.camera.height.into(), 1, None)?;
+        let fov = f64::from(self.camera.fov_rad);
+        if !(fov > 0.0 && fov < std::f64::consts::PI) {
+            return Err(format!(
+                "eval.camera.fov_rad = {fov} is outside its allowed interval (0, π)"
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// Read what `req` asks for from a simulated body into a frame.
 pub fn sense<B: Body + ?Sized>(
     body: &mut B,
@@ -345,5 +376,52 @@ impl Problem for LtlProblem {
                 None => (None, None),
             })
             .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn eval_config_validation_names_key() {
+        EvalConfig::default().validate().unwrap();
+        let mut c = EvalConfig::default();
+        c.ltl.perception.stop_frames = 0;
+        assert_eq!(
+            c.validate().unwrap_err(),
+            "eval.ltl.perception.stop_frames must be ≥ 1"
+        );
+        let mut c = EvalConfig::default();
+        c.ltl.rl.obstacle.max = f64::NAN;
+        assert_eq!(
+            c.validate().unwrap_err(),
+            "eval.ltl.rl.obstacle.max = NaN must be a finite number"
+        );
+        let mut c = EvalConfig::default();
+        c.ltl.antibody.speed_scale = -1.0;
+        assert!(
+            c.validate()
+                .unwrap_err()
+                .starts_with("eval.ltl.antibody.speed_scale = -1 is outside")
+        );
+        let mut c = EvalConfig::default();
+        c.ltl.rl.obstacle.min = 1.0;
+        assert_eq!(
+            c.validate().unwrap_err(),
+            "eval.ltl.rl.obstacle.min = 1 must not exceed eval.ltl.rl.obstacle.max = 0.5"
+        );
+        let mut c = EvalConfig::default();
+        c.camera.width = 0;
+        assert_eq!(
+            c.validate().unwrap_err(),
+            "eval.camera.width = 0 is outside its allowed interval [1, ∞)"
+        );
+        let mut c = EvalConfig::default();
+        c.camera.fov_rad = 4.0;
+        assert_eq!(
+            c.validate().unwrap_err(),
+            "eval.camera.fov_rad = 4 is outside its allowed interval (0, π)"
+        );
     }
 }

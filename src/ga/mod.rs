@@ -185,7 +185,8 @@ impl Default for GaKnobs {
 }
 
 impl GaKnobs {
-    /// Check the ranges; the error names the field and value.
+    /// Check the ranges; the error names the key as `ga.key = value` and the allowed
+    /// interval (the `[ga]` section of `epuckd evolve --config`).
     pub fn validate(&self) -> Result<(), GaError> {
         let bad = |field, value: f64, why| {
             Err(GaError::BadParam {
@@ -195,45 +196,63 @@ impl GaKnobs {
             })
         };
         if !(0.0..=1.0).contains(&self.mutation_rate) {
-            return bad("mutation_rate", self.mutation_rate, "must be in [0, 1]");
+            return bad("ga.mutation_rate", self.mutation_rate, "must be in [0, 1]");
+        }
+        // mutation_max first: a NaN there would otherwise be reported as mutation_min's fault
+        if !(0.0..=1.0).contains(&self.mutation_max) {
+            return bad("ga.mutation_max", self.mutation_max, "must be in [0, 1]");
         }
         if !(self.mutation_min >= 0.0 && self.mutation_min <= self.mutation_max) {
             return bad(
-                "mutation_min",
+                "ga.mutation_min",
                 self.mutation_min,
-                "must be in [0, mutation_max]",
+                "must be in [0, ga.mutation_max]",
             );
         }
-        if !(self.mutation_max.is_finite() && self.mutation_max <= 1.0) {
-            return bad("mutation_max", self.mutation_max, "must be ≤ 1");
-        }
         if !(self.rho.is_finite() && self.rho >= 0.0) {
-            return bad("rho", self.rho, "must be finite and ≥ 0");
+            return bad("ga.rho", self.rho, "must be finite and in [0, ∞)");
         }
         if !(self.time_limit_s.is_finite() && self.time_limit_s > 0.0) {
-            return bad("time_limit_s", self.time_limit_s, "must be > 0");
+            return bad(
+                "ga.time_limit_s",
+                self.time_limit_s,
+                "must be finite and in (0, ∞)",
+            );
         }
-        for p in self.door_penalties_s {
+        const DOORS: [&str; 3] = [
+            "ga.door_penalties_s[0]",
+            "ga.door_penalties_s[1]",
+            "ga.door_penalties_s[2]",
+        ];
+        for (field, p) in DOORS.into_iter().zip(self.door_penalties_s) {
             if !(p.is_finite() && p >= 0.0) {
-                return bad("door_penalties_s", p, "must be finite and ≥ 0");
+                return bad(field, p, "must be finite and in [0, ∞)");
             }
         }
         if !(self.stale_antigen_s.is_finite() && self.stale_antigen_s > 0.0) {
-            return bad("stale_antigen_s", self.stale_antigen_s, "must be > 0");
+            return bad(
+                "ga.stale_antigen_s",
+                self.stale_antigen_s,
+                "must be finite and in (0, ∞)",
+            );
         }
         if !self.e_replace_below.is_finite() {
-            return bad("e_replace_below", self.e_replace_below, "must be finite");
+            return bad("ga.e_replace_below", self.e_replace_below, "must be finite");
         }
         if let Some(cap) = self.e_cap
             && !(cap.is_finite() && cap > self.e_replace_below)
         {
-            return bad("e_cap", cap, "must be finite and above e_replace_below");
+            return bad(
+                "ga.e_cap",
+                cap,
+                "must be finite and in (ga.e_replace_below, ∞)",
+            );
         }
         if self.assessed == 0 {
-            return bad("assessed", 0.0, "must be ≥ 1");
+            return bad("ga.assessed", 0.0, "must be in [1, ∞)");
         }
         if self.runs == 0 {
-            return bad("runs", 0.0, "must be ≥ 1");
+            return bad("ga.runs", 0.0, "must be in [1, ∞)");
         }
         Ok(())
     }
@@ -291,5 +310,80 @@ mod tests {
         };
         let e = bad.validate().unwrap_err().to_string();
         assert!(e.contains("mutation_rate = 1.5"), "{e}");
+    }
+
+    #[test]
+    fn knobs_ranges_name_key_and_interval() {
+        let d = GaKnobs::default;
+        let cases = [
+            (
+                GaKnobs {
+                    mutation_rate: -0.1,
+                    ..d()
+                },
+                "ga.mutation_rate = -0.1: must be in [0, 1]",
+            ),
+            (
+                GaKnobs {
+                    mutation_rate: f64::NAN,
+                    ..d()
+                },
+                "ga.mutation_rate = NaN: must be in [0, 1]",
+            ),
+            (
+                GaKnobs {
+                    mutation_min: 0.6,
+                    ..d()
+                },
+                "ga.mutation_min = 0.6: must be in [0, ga.mutation_max]",
+            ),
+            (
+                GaKnobs {
+                    mutation_max: f64::NAN,
+                    ..d()
+                },
+                "ga.mutation_max = NaN: must be in [0, 1]",
+            ),
+            (
+                GaKnobs {
+                    time_limit_s: 0.0,
+                    ..d()
+                },
+                "ga.time_limit_s = 0: must be finite and in (0, ∞)",
+            ),
+            (
+                GaKnobs {
+                    time_limit_s: f64::INFINITY,
+                    ..d()
+                },
+                "ga.time_limit_s = inf: must be finite and in (0, ∞)",
+            ),
+            (
+                GaKnobs {
+                    door_penalties_s: [1000.0, -1.0, 500.0],
+                    ..d()
+                },
+                "ga.door_penalties_s[1] = -1: must be finite and in [0, ∞)",
+            ),
+            (
+                GaKnobs {
+                    stale_antigen_s: -60.0,
+                    ..d()
+                },
+                "ga.stale_antigen_s = -60: must be finite and in (0, ∞)",
+            ),
+            (
+                GaKnobs {
+                    e_cap: Some(-20.0),
+                    ..d()
+                },
+                "ga.e_cap = -20: must be finite and in (ga.e_replace_below, ∞)",
+            ),
+            (GaKnobs { runs: 0, ..d() }, "ga.runs = 0: must be in [1, ∞)"),
+        ];
+        for (k, want) in cases {
+            let e = k.validate().unwrap_err().to_string();
+            assert!(e.ends_with(want), "{e}");
+        }
     }
 }
