@@ -197,11 +197,15 @@ pub(crate) mod check {
 fn key_of_value(before: &str) -> Option<String> {
     let line = before.rsplit('\n').next().unwrap_or(before).trim_end();
     let lhs = line.strip_suffix('=')?.trim_end();
-    let start = lhs
-        .rfind(|c: char| !(c.is_ascii_alphanumeric() || c == '_' || c == '-'))
-        .map_or(0, |i| i + 1);
-    let key = &lhs[start..];
-    (!key.is_empty()).then(|| key.to_string())
+    let key: String = lhs
+        .chars()
+        .rev()
+        .take_while(|&c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+        .collect::<Vec<_>>()
+        .into_iter()
+        .rev()
+        .collect();
+    (!key.is_empty()).then_some(key)
 }
 
 /// The last `[table]` header before the error position.
@@ -349,6 +353,12 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("in [hdc]: near_angle: "), "{e}");
+        // never panics on text that is not a key (found by tests/core_config.rs's proptest)
+        assert_eq!(key_of_value("={®0="), Some("0".into()));
+        assert_eq!(key_of_value("®="), None);
+        assert_eq!(key_of_value("x = { ®b ="), Some("b".into()));
+        assert_eq!(key_of_value("[t]\n  k-1_a ="), Some("k-1_a".into()));
+        assert_eq!(key_of_value("k = 1, m"), None);
     }
 
     #[test]
