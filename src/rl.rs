@@ -62,7 +62,50 @@ pub struct TransitionScores {
     pub obstacle_scale: f64,
 }
 
+/// A `[rl.ltl]` / `[rl.stl]` table as written: every key optional, laid over its column.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PartialTransitionScores {
+    unseen_to_unseen: Option<f64>,
+    seen_to_unseen: Option<f64>,
+    obstacle_to_unseen: Option<f64>,
+    unseen_to_seen: Option<f64>,
+    obstacle_to_seen: Option<f64>,
+    unseen_to_obstacle: Option<f64>,
+    seen_to_obstacle: Option<f64>,
+    target_kept_scale: Option<f64>,
+    obstacle_scale: Option<f64>,
+}
+
+impl PartialTransitionScores {
+    fn over(self, base: TransitionScores) -> TransitionScores {
+        TransitionScores {
+            unseen_to_unseen: self.unseen_to_unseen.unwrap_or(base.unseen_to_unseen),
+            seen_to_unseen: self.seen_to_unseen.unwrap_or(base.seen_to_unseen),
+            obstacle_to_unseen: self.obstacle_to_unseen.unwrap_or(base.obstacle_to_unseen),
+            unseen_to_seen: self.unseen_to_seen.unwrap_or(base.unseen_to_seen),
+            obstacle_to_seen: self.obstacle_to_seen.unwrap_or(base.obstacle_to_seen),
+            unseen_to_obstacle: self.unseen_to_obstacle.unwrap_or(base.unseen_to_obstacle),
+            seen_to_obstacle: self.seen_to_obstacle.unwrap_or(base.seen_to_obstacle),
+            target_kept_scale: self.target_kept_scale.unwrap_or(base.target_kept_scale),
+            obstacle_scale: self.obstacle_scale.unwrap_or(base.obstacle_scale),
+        }
+    }
+}
+
 impl TransitionScores {
+    fn deserialize_over_ltl<'de, D: serde::Deserializer<'de>>(
+        d: D,
+    ) -> Result<TransitionScores, D::Error> {
+        Ok(PartialTransitionScores::deserialize(d)?.over(TransitionScores::ltl()))
+    }
+
+    fn deserialize_over_stl<'de, D: serde::Deserializer<'de>>(
+        d: D,
+    ) -> Result<TransitionScores, D::Error> {
+        Ok(PartialTransitionScores::deserialize(d)?.over(TransitionScores::stl()))
+    }
+
     /// Table 4, LTL column (obstacle scale: reading A).
     pub fn ltl() -> TransitionScores {
         TransitionScores {
@@ -195,9 +238,11 @@ impl Default for ObstacleRule {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RlConfig {
-    /// Table 4 LTL column.
+    /// Table 4 LTL column (a key left out keeps the column's value).
+    #[serde(deserialize_with = "TransitionScores::deserialize_over_ltl")]
     pub ltl: TransitionScores,
-    /// Table 4 STL column.
+    /// Table 4 STL column (a key left out keeps the column's value).
+    #[serde(deserialize_with = "TransitionScores::deserialize_over_stl")]
     pub stl: TransitionScores,
     /// 1 → 1 rule.
     pub target_kept: TargetKeptRule,

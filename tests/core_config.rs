@@ -167,3 +167,28 @@ fn unclamped_seeds_config_differs_in_its_four_knobs() {
     (d.ais.k3, d.ais.k1, d.ais.k2) = (0.3, 1.5, 2.0);
     assert_eq!(c, d);
 }
+
+/// Every key is optional, in `[rl.ltl]` and `[rl.stl]` too: a key left out keeps its Table 4
+/// column's value (the two tables share a type but not their defaults).
+#[test]
+fn partial_rl_tables_keep_their_columns() {
+    use epuckd::rl::TransitionScores;
+    let c = Config::from_toml_str(
+        "[rl.ltl]\nobstacle_scale = 10.0\n[rl.stl]\nseen_to_unseen = -0.2\n",
+        "partial.toml",
+    )
+    .unwrap();
+    let mut ltl = TransitionScores::ltl();
+    ltl.obstacle_scale = 10.0;
+    assert_eq!(c.rl.ltl, ltl);
+    let mut stl = TransitionScores::stl();
+    stl.seen_to_unseen = -0.2;
+    assert_eq!(c.rl.stl, stl);
+    let e = Config::from_toml_str("[rl.stl]\nunseen_to_unsen = 0.1\n", "typo.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("typo.toml") && e.contains("unseen_to_unsen"),
+        "{e}"
+    );
+}
