@@ -550,6 +550,28 @@ impl Session {
         Ok(())
     }
 
+    /// Copy an e-puck2 all-sensors packet (asercom2 or WiFi) into `frame`: the requested
+    /// parts, and always the step counters' unwrapping (so a later request continues from the
+    /// robot's latest count) and the extras.
+    fn take_all_sensors(
+        &mut self,
+        frame: &mut SensorFrame,
+        req: SensorRequest,
+        s: &crate::proto::epuck2::AllSensors,
+    ) {
+        if req.proximity {
+            frame.proximity = s.proximity;
+        }
+        if req.ambient {
+            frame.ambient = Some(s.ambient);
+        }
+        let steps = self.steps.update(s.steps);
+        if req.steps {
+            frame.steps = Some(steps);
+        }
+        frame.epuck2 = Some(s.extras);
+    }
+
     async fn sense_sercom(&mut self, req: SensorRequest) -> Result<SensorFrame, LinkError> {
         let mut cmds: [Option<BinCommand>; 4] = [None, None, None, None];
         match self.model {
@@ -601,19 +623,7 @@ impl Session {
                 ReplyBlock::Proximity(p) => frame.proximity = p,
                 ReplyBlock::Ambient(a) => frame.ambient = Some(a),
                 ReplyBlock::Steps(s) => frame.steps = Some(self.steps.update(s)),
-                ReplyBlock::AllSensors(s) => {
-                    if req.proximity {
-                        frame.proximity = s.proximity;
-                    }
-                    if req.ambient {
-                        frame.ambient = Some(s.ambient);
-                    }
-                    let steps = self.steps.update(s.steps);
-                    if req.steps {
-                        frame.steps = Some(steps);
-                    }
-                    frame.epuck2 = Some(s.extras);
-                }
+                ReplyBlock::AllSensors(s) => self.take_all_sensors(&mut frame, req, &s),
                 ReplyBlock::Image(raw) => {
                     let img = raw.to_image();
                     let (w, h) = (self.cfg.camera_width, self.cfg.camera_height);
@@ -761,17 +771,7 @@ impl Session {
         self.send_wifi(self.wifi_command(0)).await?;
         self.wifi_fresh = false;
         if let Some(s) = sensors {
-            if req.proximity {
-                frame.proximity = s.proximity;
-            }
-            if req.ambient {
-                frame.ambient = Some(s.ambient);
-            }
-            let steps = self.steps.update(s.steps);
-            if req.steps {
-                frame.steps = Some(steps);
-            }
-            frame.epuck2 = Some(s.extras);
+            self.take_all_sensors(&mut frame, req, &s);
         }
         if let Some((px, at)) = image {
             let full = camera::decode_pixels(
