@@ -182,6 +182,15 @@ fn a_three_run_sim_session_reads_back() {
     let stats = summary.stats.expect("statistics");
     let total: u64 = topics.values().map(|v| v.1).sum();
     assert_eq!(stats.message_count, total);
+    // Every chunk is zstd-compressed, and compression pays.
+    assert!(!summary.chunk_indexes.is_empty());
+    let (mut packed, mut plain) = (0u64, 0u64);
+    for c in &summary.chunk_indexes {
+        assert_eq!(c.compression, "zstd");
+        packed += c.compressed_size;
+        plain += c.uncompressed_size;
+    }
+    assert!(packed * 2 < plain, "{packed} of {plain} bytes");
 }
 
 /// Every topic a layout refers to: `topicPath`, `imageTopic`, `paths[].value` (up to the

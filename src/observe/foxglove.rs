@@ -616,10 +616,9 @@ fn open_recording(
     };
     let part = part_path(path);
     let file = File::create(&part).map_err(|e| fail(format!("{}: {e}", part.display())))?;
-    // Uncompressed (the crate's lz4/zstd are C builds); chunked and indexed, so Foxglove
-    // seeks in it. `mcap compress` shrinks a finished file.
+    // zstd-compressed chunks, indexed, so Foxglove seeks in it without reading it all.
     let options = McapWriteOptions::new()
-        .compression(None)
+        .compression(Some(foxglove::McapCompression::Zstd))
         .profile("")
         .library(format!("epuckd {}", env!("CARGO_PKG_VERSION")));
     let handle = ctx
