@@ -92,33 +92,7 @@ impl Config {
 
     /// Parse and validate TOML text; `origin` names the source in errors.
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Config, ConfigError> {
-        let cfg: Config = toml::from_str(text).map_err(|e| {
-            let (line, table, key) = match e.span() {
-                Some(span) => {
-                    let before = text.get(..span.start).unwrap_or(text);
-                    (
-                        before.matches('\n').count() + 1,
-                        enclosing_table(before),
-                        key_of_value(before),
-                    )
-                }
-                None => (0, None, None),
-            };
-            let mut msg = e.message().trim().replace('\n', " ");
-            // A wrongly typed or out-of-type-range value (`blue_min = 300` for a u8): the
-            // message names the value only, so name its key.
-            if let Some(k) = key.filter(|k| !msg.contains(k.as_str())) {
-                msg = format!("{k}: {msg}");
-            }
-            if let Some(t) = table {
-                msg = format!("in [{t}]: {msg}");
-            }
-            ConfigError::Parse {
-                origin: origin.to_string(),
-                line,
-                msg,
-            }
-        })?;
+        let cfg: Config = parse_toml(text, origin)?;
         cfg.validate().map_err(|msg| ConfigError::Invalid {
             origin: origin.to_string(),
             msg,
@@ -133,6 +107,7 @@ impl Config {
         self.rl.validate()?;
         self.ais.validate()?;
         self.hdc.validate()?;
+        self.sim.validate()?;
         Ok(())
     }
 
@@ -190,6 +165,50 @@ pub(crate) mod check {
             "{key} = {v} is outside its allowed interval [{lo}, {hi}"
         ))
     }
+}
+
+/// Parse TOML `text` (from `origin`, a file path) into any configuration type, without
+/// range checks. A syntax error, an unknown key or a wrongly typed value is
+/// [`ConfigError::Parse`]: one line with the 1-based line of the error (0 when unknown), the
+/// enclosing table and the key (`config FILE: line 2: in [perception]: blue_min: invalid
+/// value: …`). Every config loader (the daemon's, `epuckd evolve --config`) parses with this.
+pub fn parse_toml<T: serde::de::DeserializeOwned>(
+    text: &str,
+    origin: &str,
+) -> Result<T, ConfigError> {
+    toml::from_str(text).map_err(|e| {
+        let (line, msg) = toml_error(text, &e);
+        ConfigError::Parse {
+            origin: origin.to_string(),
+            line,
+            msg,
+        }
+    })
+}
+
+/// The line and the one-line message of a TOML parse error of `text` (see [`parse_toml`]).
+fn toml_error(text: &str, e: &toml::de::Error) -> (usize, String) {
+    let (line, table, key) = match e.span() {
+        Some(span) => {
+            let before = text.get(..span.start).unwrap_or(text);
+            (
+                before.matches('\n').count() + 1,
+                enclosing_table(before),
+                key_of_value(before),
+            )
+        }
+        None => (0, None, None),
+    };
+    let mut msg = e.message().trim().replace('\n', " ");
+    // A wrongly typed or out-of-type-range value (`blue_min = 300` for a u8): the message
+    // names the value only, so name its key.
+    if let Some(k) = key.filter(|k| !msg.contains(k.as_str())) {
+        msg = format!("{k}: {msg}");
+    }
+    if let Some(t) = table {
+        msg = format!("in [{t}]: {msg}");
+    }
+    (line, msg)
 }
 
 /// The key whose value starts at the error position: `before` (the text up to it) ends
@@ -308,6 +327,10 @@ mod tests {
             (
                 "[hdc]\nnear_angle = 250\n",
                 "hdc.near_angle = 250 is outside its allowed interval [0, 200]",
+            ),
+            (
+                "[sim]\ncamera_range = -1.0\n",
+                "sim.camera_range = -1 is outside its allowed interval (0, ∞)",
             ),
         ] {
             let e = Config::from_toml_str(text, "t.toml")

@@ -101,6 +101,40 @@ fn invalid_config_value_is_named() {
     assert_one_line_error(&out, &["bad.toml", "daemon.period_ms", "0 is outside"]);
 }
 
+/// A bad `[sim]` value (the simulator's knobs) is refused at start like any other knob: one
+/// line naming the file, `sim.key = value` and the allowed interval.
+#[test]
+fn invalid_sim_value_is_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("bad.toml");
+    for (sim, want) in [
+        (
+            "camera_range = -1.0",
+            "sim.camera_range = -1 is outside its allowed interval (0, ∞)",
+        ),
+        (
+            "speed_limit = 0",
+            "sim.speed_limit = 0 is outside its allowed interval [1, 1100]",
+        ),
+        (
+            "ir_rays = 0",
+            "sim.ir_rays = 0 is outside its allowed interval [1, 255]",
+        ),
+        (
+            "camera_height = nan",
+            "sim.camera_height = NaN must be a finite number",
+        ),
+    ] {
+        std::fs::write(
+            &cfg,
+            format!("[daemon]\ntransport = \"sim\"\n[sim]\n{sim}\n"),
+        )
+        .unwrap();
+        let out = epuckd(dir.path(), &["--config", cfg.to_str().unwrap()]);
+        assert_one_line_error(&out, &["bad.toml", want]);
+    }
+}
+
 #[test]
 fn missing_config_file_is_named() {
     let dir = tempfile::tempdir().unwrap();
