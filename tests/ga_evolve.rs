@@ -257,6 +257,55 @@ fn nine_antigens_and_bad_arguments() {
     }
 }
 
+/// `epuckd evolve --config` errors are one stderr line: a TOML syntax or type error names
+/// the file, the line, the table and the key (as the daemon's config loader writes them),
+/// a bad `[eval.sim]` value names `eval.sim.key = value` and its interval.
+#[test]
+fn evolve_config_errors_name_file_line_and_key() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    for (text, want) in [
+        // syntax: a value missing
+        (
+            "[ga]\nruns = 1\nmutation_rate =\n",
+            "config bad.toml: line 3: in [ga]: ",
+        ),
+        // syntax: an unclosed table header
+        ("[ga]\nruns = 1\n\n[eval.sim\n", "config bad.toml: line 4: "),
+        // a value the key's type cannot hold
+        (
+            "[eval]\ncollisions = \"contacts\"\n[eval.sim]\nir_rays = 300\n",
+            "config bad.toml: line 4: in [eval.sim]: ir_rays: invalid value: integer `300`, expected u8",
+        ),
+        // an unknown key
+        (
+            "[eval.sim]\ncamera_rnage = 1.0\n",
+            "config bad.toml: line 2: in [eval.sim]: unknown field `camera_rnage`",
+        ),
+        // out of range
+        (
+            "[eval.sim]\ncamera_range = -1.0\n",
+            "config bad.toml: eval.sim.camera_range = -1 is outside its allowed interval (0, ∞)",
+        ),
+        (
+            "[eval.sim]\nspeed_limit = 2000\n",
+            "config bad.toml: eval.sim.speed_limit = 2000 is outside its allowed interval [1, 1100]",
+        ),
+    ] {
+        std::fs::write(d.join("bad.toml"), text).unwrap();
+        let o = Command::new(env!("CARGO_BIN_EXE_epuckd"))
+            .current_dir(d)
+            .env("RUST_LOG", "off")
+            .args(["evolve", "--quiet", "--config", "bad.toml"])
+            .output()
+            .unwrap();
+        assert!(!o.status.success(), "{text:?}");
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(e.trim_end().lines().count(), 1, "{text:?}: {e}");
+        assert!(e.contains(want), "{text:?}: {want:?} not in {e:?}");
+    }
+}
+
 fn image_size(p: &Path) -> u64 {
     std::fs::metadata(p).map(|m| m.len()).unwrap_or(0)
 }

@@ -147,8 +147,9 @@ fn load_config(path: Option<&Path>) -> anyhow::Result<EvolveConfig> {
     };
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("cannot read config {}", path.display()))?;
-    let cfg: EvolveConfig = toml::from_str(&text)
-        .map_err(|e| anyhow::anyhow!("config {}: {}", path.display(), e.message()))?;
+    // Syntax, unknown keys, wrong types: `config FILE: line N: in [table]: key: …`, as the
+    // daemon's config loader writes them.
+    let cfg: EvolveConfig = epuckd::config::parse_toml(&text, &path.display().to_string())?;
     // Out-of-range knobs: one line naming the file and the key (`ga.x = …`, `eval.…`).
     if let Err(e) = cfg.ga.validate() {
         anyhow::bail!("config {}: {e}", path.display());

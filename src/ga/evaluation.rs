@@ -87,9 +87,9 @@ pub struct EvalConfig {
 impl EvalConfig {
     /// Check the `[eval]` knobs: the controller's `[eval.ltl.perception]`, `[eval.ltl.rl]`
     /// and `[eval.ltl.antibody]` with the core's checks, and the camera (width and height
-    /// ≥ 1, the field of view in (0, π)). The error names the key as
-    /// `eval.ltl.perception.key = value` (or `eval.camera.key = value`) and the allowed
-    /// interval. The simulator's `[eval.sim]` is not checked here.
+    /// ≥ 1, the field of view in (0, π)) and the simulator's `[eval.sim]` with
+    /// [`SimConfig::validate`]. The error names the key as `eval.ltl.perception.key = value`
+    /// (or `eval.camera.key = value`, `eval.sim.key = value`) and the allowed interval.
     pub fn validate(&self) -> Result<(), String> {
         // The core's messages name `section.key`; here every key is under `eval.ltl.`.
         let within = |sec: &str| {
@@ -111,6 +111,8 @@ impl EvalConfig {
                 "eval.camera.fov_rad = {fov} is outside its allowed interval (0, π)"
             ));
         }
+        // The simulator's messages name `sim.key`; here it is `eval.sim.key`.
+        self.sim.validate().map_err(|e| format!("eval.{e}"))?;
         Ok(())
     }
 }
@@ -422,6 +424,18 @@ mod tests {
         assert_eq!(
             c.validate().unwrap_err(),
             "eval.camera.fov_rad = 4 is outside its allowed interval (0, π)"
+        );
+        let mut c = EvalConfig::default();
+        c.sim.camera_range = -1.0;
+        assert_eq!(
+            c.validate().unwrap_err(),
+            "eval.sim.camera_range = -1 is outside its allowed interval (0, ∞)"
+        );
+        let mut c = EvalConfig::default();
+        c.sim.speed_limit = 0;
+        assert_eq!(
+            c.validate().unwrap_err(),
+            "eval.sim.speed_limit = 0 is outside its allowed interval [1, 1100]"
         );
     }
 }
