@@ -296,7 +296,13 @@ pub async fn run(
                 name: d.world.clone(),
                 message: e.to_string(),
             })?;
-            let body = SharedBody::new(Sim::with_config(&world, d.seed, config.sim), speed);
+            // The simulated robot clamps its wheels at the model's firmware limit, as
+            // `virtual-robot` and `check` do.
+            let sim_cfg = epuck_sim::SimConfig {
+                speed_limit: model.speed_limit(),
+                ..config.sim
+            };
+            let body = SharedBody::new(Sim::with_config(&world, d.seed, sim_cfg), speed);
             let arena = SimArena::new(body.clone(), first_run - 1);
             let robot = virtual_robot::shared(VirtualRobot::new(
                 body,
