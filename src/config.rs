@@ -50,14 +50,17 @@ pub enum ConfigError {
         /// The I/O error.
         source: std::io::Error,
     },
-    /// Not valid TOML, an unknown key or a wrongly typed value.
-    #[error("config {origin}: line {line}: {msg}")]
+    /// Not valid TOML, an unknown key or a wrongly typed value, at `FILE:LINE:COL` (as a
+    /// compiler writes it, so editors jump there).
+    #[error("config {origin}:{line}:{column}: {msg}")]
     Parse {
         /// File path.
         origin: String,
         /// 1-based line (0 when unknown).
         line: usize,
-        /// What is wrong, naming the key.
+        /// 1-based column in characters (0 when unknown).
+        column: usize,
+        /// What is wrong, naming the key as `table.key` when the error is on a key's line.
         msg: String,
     },
     /// A value out of range.
@@ -169,62 +172,53 @@ pub(crate) mod check {
 
 /// Parse TOML `text` (from `origin`, a file path) into any configuration type, without
 /// range checks. A syntax error, an unknown key or a wrongly typed value is
-/// [`ConfigError::Parse`]: one line with the 1-based line of the error (0 when unknown), the
-/// enclosing table and the key (`config FILE: line 2: in [perception]: blue_min: invalid
-/// value: …`). Every config loader (the daemon's, `epuckd evolve --config`) parses with this.
+/// [`ConfigError::Parse`]: one line with the position and, when the error is on a `key =
+/// value` line, the key with its table (`config FILE:2:12: perception.blue_min: invalid
+/// value: …`). Every config loader (`Config::load`, the daemon's `--config`, `epuckd evolve
+/// --config`) parses with this.
 pub fn parse_toml<T: serde::de::DeserializeOwned>(
     text: &str,
     origin: &str,
 ) -> Result<T, ConfigError> {
     toml::from_str(text).map_err(|e| {
-        let (line, msg) = toml_error(text, &e);
+        let (line, column, msg) = toml_error(text, &e);
         ConfigError::Parse {
             origin: origin.to_string(),
             line,
+            column,
             msg,
         }
     })
 }
 
-/// The line and the one-line message of a TOML parse error of `text` (see [`parse_toml`]).
-fn toml_error(text: &str, e: &toml::de::Error) -> (usize, String) {
-    let (line, table, key) = match e.span() {
-        Some(span) => {
-            let before = text.get(..span.start).unwrap_or(text);
-            (
-                before.matches('\n').count() + 1,
-                enclosing_table(before),
-                key_of_value(before),
-            )
-        }
-        None => (0, None, None),
+/// Line, column and one-line message of a TOML parse error of `text` (see [`parse_toml`]).
+fn toml_error(text: &str, e: &toml::de::Error) -> (usize, usize, String) {
+    let msg = e.message().trim().replace('\n', " ");
+    let Some(span) = e.span() else {
+        return (0, 0, msg);
     };
-    let mut msg = e.message().trim().replace('\n', " ");
-    // A wrongly typed or out-of-type-range value (`blue_min = 300` for a u8): the message
-    // names the value only, so name its key.
-    if let Some(k) = key.filter(|k| !msg.contains(k.as_str())) {
-        msg = format!("{k}: {msg}");
+    // The byte offset, moved back to a character boundary if it is not on one.
+    let mut start = span.start.min(text.len());
+    while !text.is_char_boundary(start) {
+        start -= 1;
     }
-    if let Some(t) = table {
-        msg = format!("in [{t}]: {msg}");
-    }
-    (line, msg)
-}
-
-/// The key whose value starts at the error position: `before` (the text up to it) ends
-/// with `key =` on the same line.
-fn key_of_value(before: &str) -> Option<String> {
-    let line = before.rsplit('\n').next().unwrap_or(before).trim_end();
-    let lhs = line.strip_suffix('=')?.trim_end();
-    let key: String = lhs
-        .chars()
-        .rev()
-        .take_while(|&c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
-        .collect::<Vec<_>>()
-        .into_iter()
-        .rev()
-        .collect();
-    (!key.is_empty()).then_some(key)
+    let before = &text[..start];
+    let line = before.matches('\n').count() + 1;
+    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+    let column = before[line_start..].chars().count() + 1;
+    // The key of that line, if it is `key = value` (an unknown key, or a value of the wrong
+    // type), qualified by the table it is in.
+    let line_text = text[line_start..].lines().next().unwrap_or("");
+    let key = line_text
+        .split_once('=')
+        .map(|(k, _)| k.trim().trim_matches('"').to_owned())
+        .filter(|k| !k.is_empty() && !k.starts_with('['));
+    let field = match (key, enclosing_table(&text[..line_start])) {
+        (Some(k), Some(t)) => format!("{t}.{k}: "),
+        (Some(k), None) => format!("{k}: "),
+        (None, _) => String::new(),
+    };
+    (line, column, format!("{field}{msg}"))
 }
 
 /// The last `[table]` header before the error position.
@@ -256,10 +250,9 @@ mod tests {
         let e = Config::from_toml_str("[ais]\nk1 = 0.9\nkk2 = 1.0\n", "my.toml").unwrap_err();
         let s = e.to_string();
         assert!(
-            s.contains("my.toml") && s.contains("kk2") && s.contains("[ais]"),
+            s.starts_with("config my.toml:3:1: ais.kk2: unknown field"),
             "{s}"
         );
-        assert!(s.contains("line 3"), "{s}");
         assert!(!s.contains('\n'));
     }
 
@@ -370,18 +363,29 @@ mod tests {
             .to_string();
         assert_eq!(
             e,
-            "config t.toml: line 2: in [perception]: blue_min: invalid value: integer `300`, expected u8"
+            "config t.toml:2:12: perception.blue_min: invalid value: integer `300`, expected u8"
         );
         let e = Config::from_toml_str("[hdc]\nnear_angle = -5\n", "t.toml")
             .unwrap_err()
             .to_string();
-        assert!(e.contains("in [hdc]: near_angle: "), "{e}");
-        // never panics on text that is not a key (found by tests/core_config.rs's proptest)
-        assert_eq!(key_of_value("={®0="), Some("0".into()));
-        assert_eq!(key_of_value("®="), None);
-        assert_eq!(key_of_value("x = { ®b ="), Some("b".into()));
-        assert_eq!(key_of_value("[t]\n  k-1_a ="), Some("k-1_a".into()));
-        assert_eq!(key_of_value("k = 1, m"), None);
+        assert!(e.contains(":2:14: hdc.near_angle: "), "{e}");
+        // never panics on text that is not a key, or on offsets inside a character (found
+        // by tests/core_config.rs's proptest)
+        for text in [
+            "={®0=",
+            "®=",
+            "x = { ®b =",
+            "[t]\n  k-1_a =",
+            "k = 1, m",
+            "ä = ü\n",
+        ] {
+            let _ = Config::from_toml_str(text, "p.toml");
+        }
+        let e = Config::from_toml_str("[ais]\nk1 = 0.9\n[eval\n", "h.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("config h.toml:3:"), "{e}");
+        assert!(!e.contains("ais."), "a header error names no key: {e}");
     }
 
     #[test]

@@ -54,7 +54,7 @@ fn bad_files_name_file_and_key() {
         e.contains("bad.toml") && e.contains("orientation_stepp"),
         "{e}"
     );
-    assert!(e.contains("[rl.obstacle]"), "{e}");
+    assert!(e.contains(":2:1: rl.obstacle.orientation_stepp: "), "{e}");
     std::fs::write(&p, "[antibody]\nlimits = \"tiny\"\n").unwrap();
     let e = Config::load(&p).unwrap_err().to_string();
     assert!(e.contains("tiny"), "{e}");

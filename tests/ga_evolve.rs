@@ -258,7 +258,7 @@ fn nine_antigens_and_bad_arguments() {
 }
 
 /// `epuckd evolve --config` errors are one stderr line: a TOML syntax or type error names
-/// the file, the line, the table and the key (as the daemon's config loader writes them),
+/// the file, line and column, and the key with its table (as every config loader writes them),
 /// a bad `[eval.sim]` value names `eval.sim.key = value` and its interval.
 #[test]
 fn evolve_config_errors_name_file_line_and_key() {
@@ -268,19 +268,22 @@ fn evolve_config_errors_name_file_line_and_key() {
         // syntax: a value missing
         (
             "[ga]\nruns = 1\nmutation_rate =\n",
-            "config bad.toml: line 3: in [ga]: ",
+            "config bad.toml:3:16: ga.mutation_rate: ",
         ),
         // syntax: an unclosed table header
-        ("[ga]\nruns = 1\n\n[eval.sim\n", "config bad.toml: line 4: "),
+        (
+            "[ga]\nruns = 1\n\n[eval.sim\n",
+            "config bad.toml:4:10: unclosed table",
+        ),
         // a value the key's type cannot hold
         (
             "[eval]\ncollisions = \"contacts\"\n[eval.sim]\nir_rays = 300\n",
-            "config bad.toml: line 4: in [eval.sim]: ir_rays: invalid value: integer `300`, expected u8",
+            "config bad.toml:4:11: eval.sim.ir_rays: invalid value: integer `300`, expected u8",
         ),
         // an unknown key
         (
             "[eval.sim]\ncamera_rnage = 1.0\n",
-            "config bad.toml: line 2: in [eval.sim]: unknown field `camera_rnage`",
+            "config bad.toml:2:1: eval.sim.camera_rnage: unknown field `camera_rnage`",
         ),
         // out of range
         (

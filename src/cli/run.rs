@@ -135,11 +135,7 @@ pub struct Resolved {
 /// Read, parse and validate the config file; relative `[daemon]` paths are made relative
 /// to the file's directory.
 fn read_config_file(path: &Path) -> anyhow::Result<Config> {
-    let src = std::fs::read_to_string(path).with_context(|| path.display().to_string())?;
-    let mut cfg: Config =
-        toml::from_str(&src).map_err(|e| anyhow!(dconf::toml_error_line(path, &src, &e)))?;
-    cfg.validate()
-        .map_err(|msg| anyhow!("{}: {msg}", path.display()))?;
+    let mut cfg = Config::load(path)?;
     let base = match path.parent() {
         Some(b) if !b.as_os_str().is_empty() => b,
         _ => Path::new("."),

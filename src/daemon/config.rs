@@ -523,36 +523,6 @@ pub fn default_config_path() -> Option<PathBuf> {
     Some(PathBuf::from(SYSTEM_CONFIG)).filter(|p| p.is_file())
 }
 
-/// Turn a TOML deserialisation error into one line: `FILE:LINE:COL: section.key: message`.
-pub fn toml_error_line(file: &Path, src: &str, err: &toml::de::Error) -> String {
-    let msg = err.message().replace('\n', " ");
-    let Some(span) = err.span() else {
-        return format!("{}: {msg}", file.display());
-    };
-    let start = span.start.min(src.len());
-    let before = &src[..start];
-    let line_no = before.matches('\n').count() + 1;
-    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
-    let col = start - line_start + 1;
-    let line_text = src[line_start..].lines().next().unwrap_or("");
-    // The key on that line (if it is `key = value`) and the table header above it.
-    let key = line_text
-        .split_once('=')
-        .map(|(k, _)| k.trim().trim_matches('"').to_owned())
-        .filter(|k| !k.is_empty() && !k.starts_with('['));
-    let section = before.lines().rev().find_map(|l| {
-        let l = l.trim();
-        (l.starts_with('[') && l.ends_with(']'))
-            .then(|| l.trim_matches(|c| c == '[' || c == ']').trim().to_owned())
-    });
-    let field = match (section, key) {
-        (Some(s), Some(k)) => format!("{s}.{k}: "),
-        (None, Some(k)) => format!("{k}: "),
-        _ => String::new(),
-    };
-    format!("{}:{line_no}:{col}: {field}{msg}", file.display())
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -572,33 +542,22 @@ mod tests {
     }
 
     #[test]
-    fn unknown_key_is_named_with_file_and_line() {
-        let src = "[daemon]\nperiod_ms = 192\nperiodms = 5\n";
-        #[derive(Debug, Deserialize)]
-        #[serde(deny_unknown_fields)]
-        #[allow(dead_code)]
-        struct F {
-            daemon: DaemonConfig,
-        }
-        let e = toml::from_str::<F>(src).unwrap_err();
-        let line = toml_error_line(Path::new("x.toml"), src, &e);
-        assert!(line.starts_with("x.toml:3:1: daemon.periodms: "), "{line}");
-        assert!(line.contains("unknown field"), "{line}");
-        assert!(!line.contains('\n'));
-    }
-
-    #[test]
-    fn wrong_type_is_named() {
-        let src = "[daemon]\nperiod_ms = \"fast\"\n";
-        #[derive(Debug, Deserialize)]
-        #[allow(dead_code)]
-        struct F {
-            daemon: DaemonConfig,
-        }
-        let e = toml::from_str::<F>(src).unwrap_err();
-        let line = toml_error_line(Path::new("x.toml"), src, &e);
-        assert!(line.starts_with("x.toml:2:"), "{line}");
-        assert!(line.contains("daemon.period_ms"), "{line}");
+    fn unknown_key_and_wrong_type_are_named_with_file_line_and_key() {
+        let e = crate::config::Config::from_toml_str(
+            "[daemon]\nperiod_ms = 192\nperiodms = 5\n",
+            "x.toml",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.starts_with("config x.toml:3:1: daemon.periodms: "), "{e}");
+        assert!(e.contains("unknown field") && !e.contains('\n'), "{e}");
+        let e = crate::config::Config::from_toml_str("[daemon]\nperiod_ms = \"fast\"\n", "x.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("config x.toml:2:13: daemon.period_ms: "),
+            "{e}"
+        );
     }
 
     #[test]
