@@ -3,6 +3,7 @@
 //! it, in tokio's paused time.
 
 mod daemon_support;
+mod link_support;
 
 use std::pin::Pin;
 use std::sync::{Arc, Mutex};
@@ -125,8 +126,8 @@ fn readings(pilot: &AnyPilot) -> u64 {
     }
 }
 
-/// e-puck1 `-'D'` with speeds 0, 0, terminated: the final stop.
-const STOP: [u8; 6] = [0xBC, 0, 0, 0, 0, 0];
+/// The e-puck1 stop line, the last bytes of every stop sequence.
+const STOP: &[u8] = epuckd::proto::sercom::STOP_LINE;
 
 #[tokio::test(start_paused = true)]
 async fn sie_through_the_wire_finds_the_target_in_the_pen() {
@@ -150,7 +151,7 @@ async fn sie_through_the_wire_finds_the_target_in_the_pen() {
     settle().await;
     let conns = wire.lock().unwrap();
     assert_eq!(conns.len(), 1);
-    assert!(conns[0].lock().unwrap().ends_with(&STOP));
+    assert!(conns[0].lock().unwrap().ends_with(STOP));
 }
 
 #[tokio::test(start_paused = true)]
@@ -176,7 +177,7 @@ async fn shutdown_puts_a_stop_last_on_the_wire() {
     let conns = wire.lock().unwrap();
     let bytes = conns.last().unwrap().lock().unwrap();
     assert!(
-        bytes.ends_with(&STOP),
+        bytes.ends_with(STOP),
         "last bytes on the wire: {:02X?}",
         &bytes[bytes.len().saturating_sub(16)..]
     );
@@ -203,15 +204,11 @@ async fn a_disconnect_mid_run_reconnects_stops_first_and_carries_on() {
     settle().await;
     let conns = wire.lock().unwrap();
     assert!(conns.len() >= 2, "a reconnect happened");
-    // After the reconnect, the first motor command the robot receives is a stop.
+    // After the reconnect, the first motor command the robot's parser executes is a stop.
     let second = conns[1].lock().unwrap();
-    let first_speed = second
-        .iter()
-        .position(|&b| b == 0xBC)
-        .expect("a set-speed command on the new connection");
-    assert_eq!(&second[first_speed..first_speed + 5], &STOP[..5]);
+    link_support::stop_is_first(epuckd::frame::RobotModel::Epuck1, &second).unwrap();
     drop(second);
-    assert!(conns.last().unwrap().lock().unwrap().ends_with(&STOP));
+    assert!(conns.last().unwrap().lock().unwrap().ends_with(STOP));
 }
 
 #[tokio::test(start_paused = true)]

@@ -16,7 +16,8 @@ use tokio::io::{AsyncReadExt, AsyncWriteExt};
 
 mod link_support;
 
-use link_support::{EPUCK1_STOP_TERMINATED as STOP, body};
+use epuckd::proto::sercom::STOP_LINE as STOP;
+use link_support::body;
 
 const CYCLE_IN: u64 = 109;
 
@@ -117,15 +118,17 @@ async fn corrupted_byte_then_disconnect_mid_frame_recovers_and_stops() {
 
     // After the reconnect the first speed command on the wire is the stop.
     let w1 = written(&taps, 1);
-    let first_bc = w1.iter().position(|&x| x == 0xBC).unwrap();
-    assert_eq!(&w1[first_bc..first_bc + 6], &STOP);
+    let first_d = w1.iter().position(|&x| x == b'D').unwrap();
+    assert_eq!(&w1[first_d..first_d + 6], STOP);
     // The resync also stopped the robot on the first connection.
     let w0 = written(&taps, 0);
     assert!(w0.windows(6).filter(|w| *w == STOP).count() >= 2);
+    assert!(link_support::stop_is_first(RobotModel::Epuck1, &w1).is_ok());
 
     s.close().await.unwrap();
     let w1 = written(&taps, 1);
-    assert_eq!(&w1[w1.len() - 6..], &STOP, "the last bytes are a stop");
+    assert_eq!(&w1[w1.len() - 6..], STOP, "the last bytes are a stop");
+    link_support::stop_is_last(RobotModel::Epuck1, &w1).unwrap();
     tokio::time::sleep(Duration::from_millis(5)).await;
     assert_eq!(b.with(|b| b.wheel_speeds()), [0, 0]);
 }

@@ -34,6 +34,8 @@ use tokio::io::{AsyncRead, AsyncReadExt, AsyncWrite, AsyncWriteExt, DuplexStream
 pub const BAUD: u32 = 115_200;
 /// Read timeout of the bridge's reader thread.
 const POLL: Duration = Duration::from_millis(20);
+/// How long an open waits for an exclusive lock held by a stream just dropped.
+const LOCK_WAIT: Duration = Duration::from_millis(250);
 /// Size of the in-memory pipe behind a bridged port.
 const PIPE: usize = 64 * 1024;
 
@@ -129,22 +131,38 @@ impl AsyncWrite for SerialStream {
 /// The open runs on a blocking thread (an RFCOMM open can take seconds).
 pub async fn open(path: PathBuf, baud: u32) -> io::Result<SerialStream> {
     let port = tokio::task::spawn_blocking(move || {
-        serialport::new(path.to_string_lossy(), baud)
-            .data_bits(DataBits::Eight)
-            .parity(Parity::None)
-            .stop_bits(StopBits::One)
-            .flow_control(FlowControl::None)
-            .timeout(POLL)
-            .open_native()
-            .map_err(|e| {
-                let kind = serial_error_kind(&e);
-                let hint = if kind == io::ErrorKind::InvalidInput {
-                    " (not a terminal: give the robot's serial device, e.g. /dev/rfcomm0)"
-                } else {
-                    ""
-                };
-                io::Error::new(kind, format!("{}: {e}{hint}", path.display()))
-            })
+        let t0 = std::time::Instant::now();
+        loop {
+            let r = serialport::new(path.to_string_lossy(), baud)
+                .data_bits(DataBits::Eight)
+                .parity(Parity::None)
+                .stop_bits(StopBits::One)
+                .flow_control(FlowControl::None)
+                .timeout(POLL)
+                .open_native();
+            // The exclusive lock of a stream this process just dropped lasts until its
+            // bridge threads have ended (one read poll): wait that out, briefly, rather
+            // than fail a reconnect or the final stop on our own lock.
+            match r {
+                Err(e)
+                    if e.kind() == serialport::ErrorKind::NoDevice
+                        && e.description.contains("exclusive lock")
+                        && t0.elapsed() < LOCK_WAIT =>
+                {
+                    std::thread::sleep(POLL / 4);
+                }
+                r => break r,
+            }
+        }
+        .map_err(|e| {
+            let kind = serial_error_kind(&e);
+            let hint = if kind == io::ErrorKind::InvalidInput {
+                " (not a terminal: give the robot's serial device, e.g. /dev/rfcomm0)"
+            } else {
+                ""
+            };
+            io::Error::new(kind, format!("{}: {e}{hint}", path.display()))
+        })
     })
     .await
     .map_err(io::Error::other)??;

@@ -523,23 +523,14 @@ impl Session {
         )))
     }
 
-    fn stop_commands(&self) -> BinCommand {
-        match self.model {
-            RobotModel::Epuck1 => BinCommand::SetSpeed { left: 0, right: 0 },
-            RobotModel::Epuck2 => BinCommand::SetAllActuators(Actuators::default()),
-        }
-    }
-
-    /// The serial stop (§5.2 item 3): [`SercomRequest::Resync`] (zeros that complete any
-    /// half-sent command and end the batch, a `\r` that ends any half line) and the stop as
-    /// a terminated batch, in one write drained to the device. Safe whatever state the
-    /// robot's parser is in; the robot's parser is outside a batch afterwards.
+    /// The serial stop from any parser state, in one write drained to the device:
+    /// [`SercomRequest::Resync`] (zeros, one `\r`, the `D,0,0` line, and on an e-puck2 the
+    /// `0xF7` stop batch; docs/protocols.md §1.2, §5.2 item 3). Whatever the robot's parser
+    /// was doing, the first command this sequence starts is the stop; a command the parser
+    /// had half received is completed with zero bytes first. The parser is idle afterwards.
     async fn write_stop_sercom(&mut self) -> Result<(), LinkError> {
         self.wbuf.clear();
         self.sercom.encode(SercomRequest::Resync, &mut self.wbuf)?;
-        let stop = self.stop_commands();
-        self.sercom
-            .encode_commands(std::slice::from_ref(&stop), true, &mut self.wbuf);
         self.flush_wbuf().await?;
         self.last_cmd = WheelCommand::STOP;
         self.sent_leds = if self.model == RobotModel::Epuck2 {

@@ -9,8 +9,8 @@
 //! * [`SercomCodec`] is the PC side: it encodes [`SercomRequest`]s and, because replies carry
 //!   no framing, remembers what each request will be answered with, so that it can cut the
 //!   byte stream into [`SercomReply`]s.
-//! * [`RobotSercomCodec`] is the robot side: it cuts the PC's bytes into [`RobotInput`]s the
-//!   way the firmware's parser does; replies are plain bytes built with [`ReplyBlock::write`].
+//! * The robot side — the firmware's parser — is modelled byte for byte by
+//!   [`crate::virtual_robot::SercomFirmware`]; replies are built there.
 
 use std::collections::VecDeque;
 
@@ -52,7 +52,7 @@ pub mod cmd {
     pub const FLOOR: u8 = 0xB3;
     /// `-'u'` microphone volumes (6 bytes).
     pub const MIC_VOLUME: u8 = 0x8B;
-    /// `-'U'` microphone buffer: 600 bytes sent at once, then 1 byte in the batch reply.
+    /// `-'U'` microphone buffer: switched off in the firmware (no reply).
     pub const MIC_BUFFER: u8 = 0xAB;
     /// `-'t'` temperature (1 byte).
     pub const TEMPERATURE: u8 = 0x8C;
@@ -84,15 +84,18 @@ pub mod cmd {
     pub const I2C_READ: u8 = 0xA7;
 }
 
-/// Bytes the e-puck1 microphone-buffer command sends *before* the batch reply (§1.4).
-pub const MIC_BUFFER_IMMEDIATE: usize = 600;
 /// e-puck1 image buffer (`BUFFER_SIZE` in asercom's `memory.h`, §1.5).
 pub const EPUCK1_IMAGE_BUFFER: usize = 3456;
 /// e-puck2 image limit (`IMAGE_MAX_SIZE`, §2.2).
 pub const EPUCK2_IMAGE_BUFFER: usize = 4136;
-/// Zeros sent to resynchronise: enough to complete the longest argument list (35 bytes of
-/// `-'w'`) and end the batch (§5.2 item 3).
+/// Zeros that open the stop from any parser state: enough to complete the longest argument
+/// list (35 bytes of `-'w'`) and end the batch (docs/protocols.md §1.2, §5.2 item 3).
 pub const RESYNC_ZEROS: usize = 40;
+/// The stop as an ASCII line, sent after the resync's `\r` (§5.2 item 3): on a parser that
+/// was idle the `\r` opens ASCII mode and this line is the first thing executed; on a parser
+/// that was inside a line the `\r` ends that line and this one follows. A binary stop in its
+/// place would be swallowed by the line the `\r` opens.
+pub const STOP_LINE: &[u8] = b"D,0,0\r";
 /// Longest reply line the PC side accepts before calling the stream garbage.
 pub const MAX_LINE: usize = 512;
 
@@ -143,7 +146,8 @@ pub enum BinCommand {
     Floor,
     /// `-'u'`.
     MicVolume,
-    /// `-'U'` (avoid: its 600 bytes come before the rest of the reply).
+    /// `-'U'`: known to both parsers, but its microphone buffer is switched off there: it
+    /// answers nothing.
     MicBuffer,
     /// `-'t'`.
     Temperature,
@@ -268,8 +272,7 @@ pub fn reply_len(model: RobotModel, byte: u8) -> Option<usize> {
             RobotModel::Epuck1 => 10,
             RobotModel::Epuck2 => 8,
         },
-        cmd::MIC_BUFFER
-        | cmd::TEMPERATURE
+        cmd::TEMPERATURE
         | cmd::BUTTON
         | cmd::SD_STATE
         | cmd::MAG_ENABLE
@@ -510,8 +513,12 @@ pub enum SercomRequest {
         /// Reply lines to wait for (2 for `V`, 0 for `R` on e-puck2).
         reply_lines: usize,
     },
-    /// [`RESYNC_ZEROS`] zeros then `\r`: completes any half-sent command, ends the batch and
-    /// any half line; forgets every pending reply (the caller drains the input).
+    /// The stop from any parser state (docs/protocols.md §1.2, §5.2 item 3): [`RESYNC_ZEROS`]
+    /// zeros (complete a half-sent binary command and end its batch), one `\r` (end a half
+    /// line, or open ASCII mode on an idle parser), [`STOP_LINE`]; on an e-puck2 also the
+    /// `0xF7` all-actuators stop as a terminated batch (LEDs and sound off). The parser is
+    /// idle and the wheels at 0 afterwards. Forgets every pending reply: the robot answers
+    /// the stop line and whatever half line it ended, so the caller drains the input.
     Resync,
 }
 
@@ -625,14 +632,6 @@ impl SercomCodec {
         for c in commands {
             c.write(dst);
             let b = c.byte();
-            if b == cmd::MIC_BUFFER && args_len(self.model, b).is_some() {
-                // The 600 bytes go out as soon as the command is parsed (§1.4), after the
-                // replies of earlier batches and before this batch's.
-                self.pending.push_back(Pending::Binary(vec![Expect::Fixed {
-                    command: b,
-                    len: MIC_BUFFER_IMMEDIATE,
-                }]));
-            }
             match reply_len(self.model, b) {
                 None => self.open.push(Expect::Image),
                 Some(0) => {}
@@ -866,6 +865,11 @@ impl Encoder<SercomRequest> for SercomCodec {
             SercomRequest::Resync => {
                 dst.put_bytes(0, RESYNC_ZEROS);
                 dst.put_u8(b'\r');
+                dst.put_slice(STOP_LINE);
+                if self.model == RobotModel::Epuck2 {
+                    BinCommand::SetAllActuators(Actuators::default()).write(dst);
+                    dst.put_u8(0);
+                }
                 self.reset();
             }
         }
@@ -905,111 +909,6 @@ impl Decoder for SercomCodec {
                 Err(e)
             }
         }
-    }
-}
-
-/// One unit the firmware's parser acts on (robot side).
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub enum RobotInput {
-    /// A binary command, complete with its arguments (executed at once).
-    Command(BinCommand),
-    /// The 0x00 ending a binary batch: send the collected replies now.
-    End,
-    /// An ASCII line, without its terminator.
-    Line(String),
-}
-
-/// Robot side of advanced sercom / asercom2: the firmware's parser (§1.2).
-#[derive(Debug, Clone)]
-pub struct RobotSercomCodec {
-    model: RobotModel,
-    in_batch: bool,
-    line: Option<Vec<u8>>,
-}
-
-/// Longest ASCII line the robot side keeps (the rest is dropped, like a full buffer).
-pub const ROBOT_MAX_LINE: usize = 256;
-
-impl RobotSercomCodec {
-    /// A parser for `model`'s firmware.
-    pub fn new(model: RobotModel) -> RobotSercomCodec {
-        RobotSercomCodec {
-            model,
-            in_batch: false,
-            line: None,
-        }
-    }
-
-    /// True inside a binary batch (between its first command and the 0x00).
-    pub fn in_batch(&self) -> bool {
-        self.in_batch
-    }
-
-    /// True while an ASCII line has begun but not ended.
-    pub fn in_line(&self) -> bool {
-        self.line.is_some()
-    }
-}
-
-impl Decoder for RobotSercomCodec {
-    type Item = RobotInput;
-    type Error = ProtoError;
-
-    fn decode(&mut self, src: &mut BytesMut) -> Result<Option<RobotInput>, ProtoError> {
-        loop {
-            if let Some(line) = self.line.as_mut() {
-                let end = src.iter().position(|&b| b == b'\r' || b == b'\n');
-                let take = end.unwrap_or(src.len());
-                let room = ROBOT_MAX_LINE.saturating_sub(line.len());
-                line.extend_from_slice(&src[..take.min(room)]);
-                src.advance(take);
-                if end.is_none() {
-                    return Ok(None);
-                }
-                src.advance(1);
-                let line = self.line.take().unwrap_or_default();
-                return Ok(Some(RobotInput::Line(
-                    String::from_utf8_lossy(&line).into_owned(),
-                )));
-            }
-            let Some(&c) = src.first() else {
-                return Ok(None);
-            };
-            if self.in_batch {
-                if c == 0 {
-                    src.advance(1);
-                    self.in_batch = false;
-                    return Ok(Some(RobotInput::End));
-                }
-                if c < 0x80 {
-                    // Inside a batch a positive byte is just an unknown command.
-                    src.advance(1);
-                    return Ok(Some(RobotInput::Command(BinCommand::Unknown(c))));
-                }
-            }
-            match c {
-                0 => src.advance(1),
-                b'\r' | b'\n' => src.advance(1),
-                0x80..=0xFF => {
-                    let Some((command, used)) = BinCommand::parse(self.model, src) else {
-                        return Ok(None);
-                    };
-                    src.advance(used);
-                    self.in_batch = true;
-                    return Ok(Some(RobotInput::Command(command)));
-                }
-                _ => self.line = Some(Vec::new()),
-            }
-        }
-    }
-}
-
-impl Encoder<&[u8]> for RobotSercomCodec {
-    type Error = ProtoError;
-
-    fn encode(&mut self, item: &[u8], dst: &mut BytesMut) -> Result<(), ProtoError> {
-        dst.put_slice(item);
-        Ok(())
     }
 }
 
@@ -1191,13 +1090,32 @@ mod tests {
                 terminate: true,
             },
         );
-        let mut src = BytesMut::from(&vec![0u8; 600 + 17][..]);
-        let first = c.decode(&mut src).unwrap().unwrap();
-        assert!(
-            matches!(first, SercomReply::Binary(ref b) if matches!(&b[0], ReplyBlock::Raw{bytes, ..} if bytes.len() == 600))
-        );
-        let second = c.decode(&mut src).unwrap().unwrap();
-        assert!(matches!(second, SercomReply::Binary(ref b) if b.len() == 2));
+        // `-'U'` answers nothing in either parser: the reply is the proximity alone.
+        let mut src = BytesMut::from(&vec![0u8; 16][..]);
+        let r = c.decode(&mut src).unwrap().unwrap();
+        assert!(matches!(r, SercomReply::Binary(ref b) if b.len() == 1));
+        assert!(c.is_idle() && src.is_empty());
+    }
+
+    #[test]
+    fn resync_is_zeros_one_cr_and_the_stop_line() {
+        for model in [RobotModel::Epuck1, RobotModel::Epuck2] {
+            let mut c = SercomCodec::new(model);
+            c.expect_lines(1);
+            let b = enc(&mut c, SercomRequest::Resync);
+            assert!(b[..RESYNC_ZEROS].iter().all(|&x| x == 0));
+            assert_eq!(&b[RESYNC_ZEROS..RESYNC_ZEROS + 7], b"\rD,0,0\r");
+            let rest = &b[RESYNC_ZEROS + 7..];
+            match model {
+                RobotModel::Epuck1 => assert!(rest.is_empty()),
+                RobotModel::Epuck2 => {
+                    assert_eq!(rest.len(), 1 + ACTUATORS_LEN + 1);
+                    assert_eq!(rest[0], cmd::ALL_ACTUATORS);
+                    assert!(rest[1..].iter().all(|&x| x == 0));
+                }
+            }
+            assert!(c.is_idle());
+        }
     }
 
     #[test]
@@ -1224,38 +1142,6 @@ mod tests {
             )
             .is_err()
         );
-    }
-
-    #[test]
-    fn robot_parser_skips_unknown_and_collects_lines() {
-        let mut r = RobotSercomCodec::new(RobotModel::Epuck1);
-        // 0xF8 is unknown on an e-puck1: skipped, no arguments.
-        let mut src = BytesMut::from(&[0xF8, 0xB2, 0x00, b'\n', b'V', b'\r', b'\n'][..]);
-        let mut out = Vec::new();
-        while let Some(x) = r.decode(&mut src).unwrap() {
-            out.push(x);
-        }
-        assert_eq!(
-            out,
-            vec![
-                RobotInput::Command(BinCommand::Unknown(0xF8)),
-                RobotInput::Command(BinCommand::Proximity),
-                RobotInput::End,
-                RobotInput::Line("V".into()),
-            ]
-        );
-        // Arguments split across reads.
-        let mut src = BytesMut::from(&[0xBC, 0x2C][..]);
-        assert_eq!(r.decode(&mut src).unwrap(), None);
-        src.extend_from_slice(&[0x01, 0xD4, 0xFE, 0x00]);
-        assert_eq!(
-            r.decode(&mut src).unwrap(),
-            Some(RobotInput::Command(BinCommand::SetSpeed {
-                left: 300,
-                right: -300
-            }))
-        );
-        assert_eq!(r.decode(&mut src).unwrap(), Some(RobotInput::End));
     }
 
     fn arb_command(model: RobotModel) -> impl Strategy<Value = BinCommand> {
@@ -1386,28 +1272,6 @@ mod tests {
 
     proptest! {
         #[test]
-        fn commands_round_trip(model in arb_model(),
-                               cmds in prop::collection::vec(arb_command(RobotModel::Epuck2), 0..12),
-                               split in 0usize..64) {
-            let cmds: Vec<BinCommand> = cmds.into_iter().map(|c| {
-                if args_len(model, c.byte()).is_none() { BinCommand::Unknown(c.byte()) } else { c }
-            }).collect();
-            let mut pc = SercomCodec::new(model);
-            let mut wire = BytesMut::new();
-            pc.encode_commands(&cmds, true, &mut wire);
-            let mut robot = RobotSercomCodec::new(model);
-            let split = split.min(wire.len());
-            let mut src = BytesMut::from(&wire[..split]);
-            let mut got = Vec::new();
-            while let Some(x) = robot.decode(&mut src).unwrap() { got.push(x); }
-            src.extend_from_slice(&wire[split..]);
-            while let Some(x) = robot.decode(&mut src).unwrap() { got.push(x); }
-            let mut want: Vec<RobotInput> = cmds.iter().cloned().map(RobotInput::Command).collect();
-            if !cmds.is_empty() { want.push(RobotInput::End); }
-            prop_assert_eq!(got, want);
-        }
-
-        #[test]
         fn replies_round_trip(model in arb_model(),
                               cmds in prop::collection::vec(arb_command(RobotModel::Epuck2), 1..10),
                               seed in any::<u16>(), chunk in 1usize..200) {
@@ -1446,10 +1310,6 @@ mod tests {
             let _ = pc.encode(SercomRequest::Line { text: "V".into(), reply_lines: 2 }, &mut wire);
             let mut src = BytesMut::from(&bytes[..]);
             for _ in 0..8 { let _ = pc.decode(&mut src); }
-            let mut robot = RobotSercomCodec::new(model);
-            let mut src = BytesMut::from(&bytes[..]);
-            let mut n = 0;
-            while let Ok(Some(_)) = robot.decode(&mut src) { n += 1; prop_assert!(n <= bytes.len() + 1); }
         }
     }
 }

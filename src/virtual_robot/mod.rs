@@ -1,10 +1,9 @@
 //! The virtual e-puck: the robot side of all three protocols over any [`epuck_sim::Body`],
 //! behaving like the firmware in docs/protocols.md.
 //!
-//! * Serial (advanced sercom on an e-puck1, asercom2 on an e-puck2): binary commands run as
-//!   soon as they are parsed, replies go out only after the 0x00 and in order, unknown binary
-//!   commands are skipped, `J` asking for more than the image buffer falls back silently to
-//!   40 × 40 RGB, unknown ASCII gets `z,Command not found`, speeds are clamped.
+//! * Serial (advanced sercom on an e-puck1, asercom2 on an e-puck2): [`SercomFirmware`], a
+//!   byte-exact model of the robot's own command parser (docs/protocols.md §1.2), fed with
+//!   the bytes as they arrive; its parser state outlives connections.
 //! * WiFi: waits for the first 21-byte command, then streams continuously (one state every
 //!   `wifi_period`, 10 ms like the firmware's `vTaskDelay`) and re-applies the last command,
 //!   also after the client has gone — the e-puck2 keeps driving after a TCP drop.
@@ -32,7 +31,6 @@ use crate::frame::RobotModel;
 use crate::link::{BoxStream, LoopbackConnector};
 use crate::proto::Protocol;
 use crate::proto::camera::{self, SENSOR_FOV_RAD};
-use crate::proto::sercom::RobotSercomCodec;
 use crate::proto::wifi::{self, RobotWifiCodec, WifiCommand, WifiPacket};
 
 pub use firmware::SercomFirmware;
@@ -85,7 +83,6 @@ pub struct VirtualRobot<B> {
     protocol: Protocol,
     options: Options,
     fw: SercomFirmware,
-    parser: RobotSercomCodec,
     wifi_cmd: Option<WifiCommand>,
     last: Instant,
     connections: u64,
@@ -102,7 +99,6 @@ impl<B: Body> VirtualRobot<B> {
             protocol,
             options,
             fw,
-            parser: RobotSercomCodec::new(model),
             wifi_cmd: None,
             last: Instant::now(),
             connections: 0,
@@ -176,10 +172,9 @@ impl<B: Body> VirtualRobot<B> {
             if n == 0 {
                 return Ok(());
             }
-            while let Ok(Some(input)) = self.parser.decode(&mut buf) {
-                firmware::catch_up(&mut self.body, &mut self.last);
-                self.fw.handle(&mut self.body, input, &mut out);
-            }
+            firmware::catch_up(&mut self.body, &mut self.last);
+            self.fw.feed(&mut self.body, &buf, &mut out);
+            buf.clear();
             if !out.is_empty() {
                 stream.write_all(&out).await?;
                 stream.flush().await?;

@@ -1,7 +1,7 @@
 //! Shared scaffolding of the link tests (`tests/link_*.rs`, and the daemon tests that look at
 //! the wire): a robot end that records every byte it receives with its arrival time, and
 //! checks of what is on the wire (a complete stop last, a stop first on every connection),
-//! made with the robot side's own parser ([`RobotSercomCodec`]).
+//! made with the one robot-side parser, the byte-exact firmware model ([`SercomFirmware`]).
 #![allow(dead_code)]
 
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -11,12 +11,11 @@ use std::time::Duration;
 use bytes::BytesMut;
 use epuck_sim::Body;
 use epuckd::frame::RobotModel;
-use epuckd::proto::epuck2::Actuators;
-use epuckd::proto::sercom::{BinCommand, RobotInput, RobotSercomCodec};
+use epuckd::proto::sercom::cmd;
+use epuckd::virtual_robot::firmware::{Exec, Executed};
 use epuckd::virtual_robot::{PlainBody, SercomFirmware, SharedBody};
 use tokio::io::{AsyncRead, AsyncReadExt, AsyncWrite, AsyncWriteExt};
 use tokio::time::Instant;
-use tokio_util::codec::Decoder;
 
 /// The e-puck1 binary stop: `-'D'` with speeds 0, 0.
 pub const EPUCK1_STOP: [u8; 5] = [0xBC, 0, 0, 0, 0];
@@ -94,38 +93,38 @@ impl RobotEnd {
         log: WireLog,
     ) -> std::io::Result<()> {
         let mut body = body;
-        let mut parser = RobotSercomCodec::new(self.model);
         let mut buf = BytesMut::with_capacity(4096);
         let mut out = Vec::new();
         let mut last = Instant::now();
         let mut in_request = false;
         loop {
-            let before = buf.len();
+            buf.clear();
             if stream.read_buf(&mut buf).await? == 0 {
                 return Ok(());
             }
             let now = Instant::now();
             lock(&log).received.push(Chunk {
                 at: now,
-                bytes: buf[before..].to_vec(),
+                bytes: buf.to_vec(),
             });
-            while let Ok(Some(input)) = parser.decode(&mut buf) {
-                if let RobotInput::Command(c) = &input
-                    && is_sensor(c)
-                    && !in_request
-                {
-                    in_request = true;
-                    lock(&log).requests.push(now);
+            let dt = Instant::now().saturating_duration_since(last);
+            body.advance(dt);
+            last = Instant::now();
+            let units = {
+                let mut f = fw.lock().unwrap_or_else(|e| e.into_inner());
+                f.record(true);
+                f.feed(&mut body, &buf, &mut out);
+                f.take_log()
+            };
+            for u in units {
+                match u.what {
+                    Exec::Binary { command, .. } if is_sensor(command) && !in_request => {
+                        in_request = true;
+                        lock(&log).requests.push(now);
+                    }
+                    Exec::BatchEnd { .. } => in_request = false,
+                    _ => {}
                 }
-                if matches!(input, RobotInput::End) {
-                    in_request = false;
-                }
-                let dt = Instant::now().saturating_duration_since(last);
-                body.advance(dt);
-                last = Instant::now();
-                fw.lock()
-                    .unwrap_or_else(|e| e.into_inner())
-                    .handle(&mut body, input, &mut out);
             }
             if self.frozen.load(Ordering::Relaxed) {
                 out.clear();
@@ -144,84 +143,61 @@ impl RobotEnd {
     }
 }
 
-fn is_sensor(c: &BinCommand) -> bool {
+fn is_sensor(command: u8) -> bool {
     matches!(
-        c,
-        BinCommand::Proximity
-            | BinCommand::Ambient
-            | BinCommand::Steps
-            | BinCommand::Image
-            | BinCommand::GetAllSensors
+        command,
+        cmd::PROXIMITY | cmd::AMBIENT | cmd::STEPS | cmd::IMAGE | cmd::ALL_SENSORS
     )
 }
 
-/// True for a command that stops both wheels.
-pub fn is_stop(c: &BinCommand) -> bool {
-    match c {
-        BinCommand::SetSpeed { left: 0, right: 0 } => true,
-        BinCommand::SetAllActuators(a) => {
-            a.left == 0 && a.right == 0 && a.settings & Actuators::SETTINGS_STEPS == 0
-        }
-        _ => false,
-    }
+/// True for a unit that commands something: a known binary command or an ASCII line.
+fn is_command(u: &Executed) -> bool {
+    matches!(u.what, Exec::Binary { .. } | Exec::Line(_))
 }
 
-/// Everything the robot's parser makes of `bytes`, and whether it is left inside a batch.
-pub fn parse(model: RobotModel, bytes: &[u8]) -> (Vec<RobotInput>, bool) {
-    let mut p = RobotSercomCodec::new(model);
-    let mut buf = BytesMut::from(bytes);
-    let mut inputs = Vec::new();
-    while let Ok(Some(i)) = p.decode(&mut buf) {
-        inputs.push(i);
-    }
-    // Bytes left over are a half command (or half line).
-    let half = !buf.is_empty();
-    (inputs, p.in_batch() || p.in_line() || half)
+/// Everything the robot's parser (fresh, idle) executes of `bytes`, and whether it is left
+/// inside a batch, a command or a line.
+pub fn parse(model: RobotModel, bytes: &[u8]) -> (Vec<Executed>, bool) {
+    let mut fw = SercomFirmware::new(model);
+    fw.record(true);
+    let mut body = PlainBody::new();
+    fw.feed(&mut body, bytes, &mut Vec::new());
+    (fw.take_log(), !fw.state().is_idle())
 }
 
-/// Check that the last command in `bytes` is a complete, terminated stop and the robot's
-/// parser is outside any batch and line afterwards. `Err` describes what is there instead.
+/// Check that the last command in `bytes` is a complete stop and the robot's parser is idle
+/// afterwards. `Err` describes what is there instead.
 pub fn stop_is_last(model: RobotModel, bytes: &[u8]) -> Result<(), String> {
-    let (inputs, open) = parse(model, bytes);
+    let (units, open) = parse(model, bytes);
     if open {
         return Err(format!(
-            "the parser is left inside a batch or line; last inputs {:?}",
-            tail(&inputs)
+            "the parser is left inside a batch, command or line; last units {:?}",
+            tail(&units)
         ));
     }
-    let last_cmd = inputs.iter().rposition(|i| !matches!(i, RobotInput::End));
-    let Some(k) = last_cmd else {
-        return Err("no command at all on the wire".into());
-    };
-    match &inputs[k] {
-        RobotInput::Command(c) if is_stop(c) => {
-            if inputs[k + 1..].iter().any(|i| matches!(i, RobotInput::End)) {
-                Ok(())
-            } else {
-                Err(format!("the stop is not terminated: {:?}", tail(&inputs)))
-            }
-        }
-        other => Err(format!(
-            "the last command is {other:?}, not a stop; last inputs {:?}",
-            tail(&inputs)
+    match units.iter().rev().find(|u| is_command(u)) {
+        Some(u) if u.is_stop(model) => Ok(()),
+        Some(u) => Err(format!(
+            "the last command is {u:?}, not a stop; last units {:?}",
+            tail(&units)
         )),
+        None => Err("no command at all on the wire".into()),
     }
 }
 
-/// Check that the first command of a connection (after the NULs and `\r` that close a
-/// half-open batch or line) is a stop.
+/// Check that the first command a fresh parser executes of `bytes` is a stop.
 pub fn stop_is_first(model: RobotModel, bytes: &[u8]) -> Result<(), String> {
-    let (inputs, _) = parse(model, bytes);
-    match inputs.iter().find(|i| !matches!(i, RobotInput::End)) {
-        Some(RobotInput::Command(c)) if is_stop(c) => Ok(()),
+    let (units, _) = parse(model, bytes);
+    match units.iter().find(|u| is_command(u)) {
+        Some(u) if u.is_stop(model) => Ok(()),
         other => Err(format!(
-            "the first command is {other:?}, not a stop; first inputs {:?}",
-            &inputs[..inputs.len().min(6)]
+            "the first command is {other:?}, not a stop; first units {:?}",
+            &units[..units.len().min(6)]
         )),
     }
 }
 
-fn tail(v: &[RobotInput]) -> &[RobotInput] {
+fn tail(v: &[Executed]) -> &[Executed] {
     &v[v.len().saturating_sub(6)..]
 }
 
@@ -302,40 +278,42 @@ impl AsyncWrite for Recorder {
 
 /// When the first stop command of a connection arrived (the chunk that completes it).
 pub fn first_stop_at(model: RobotModel, w: &Wire) -> Option<Instant> {
-    let mut p = RobotSercomCodec::new(model);
-    let mut buf = BytesMut::new();
+    let mut fw = SercomFirmware::new(model);
+    fw.record(true);
+    let mut body = PlainBody::new();
     for c in &w.received {
-        buf.extend_from_slice(&c.bytes);
-        while let Ok(Some(i)) = p.decode(&mut buf) {
-            if let RobotInput::Command(cmd) = i
-                && is_stop(&cmd)
-            {
-                return Some(c.at);
-            }
+        fw.feed(&mut body, &c.bytes, &mut Vec::new());
+        if fw.take_log().iter().any(|u| u.is_stop(model)) {
+            return Some(c.at);
         }
     }
     None
 }
 
-/// A scripted robot on `stream`: every ASCII line goes to `answer`, whose lines are sent
-/// back (`\r\n` added); binary commands are parsed and ignored (no replies). For robots
-/// that misbehave in one precise way.
+/// A scripted robot on `stream`: the firmware's parser reads what arrives, every ASCII line
+/// goes to `answer` (without its terminator), whose lines are sent back (`\r\n` added);
+/// nothing else is answered. For robots that misbehave in one precise way.
 pub async fn scripted_robot<S: AsyncRead + AsyncWrite + Unpin>(
     mut stream: S,
     model: RobotModel,
     mut answer: impl FnMut(&str) -> Vec<String>,
 ) {
-    let mut parser = RobotSercomCodec::new(model);
+    let mut fw = SercomFirmware::new(model);
+    fw.record(true);
+    let mut body = PlainBody::new();
     let mut buf = BytesMut::new();
     loop {
+        buf.clear();
         match stream.read_buf(&mut buf).await {
             Ok(0) | Err(_) => return,
             Ok(_) => {}
         }
-        while let Ok(Some(i)) = parser.decode(&mut buf) {
-            if let RobotInput::Line(l) = i {
+        fw.feed(&mut body, &buf, &mut Vec::new());
+        for u in fw.take_log() {
+            if let Exec::Line(l) = u.what {
+                let text = String::from_utf8_lossy(&l[..l.len() - 1]).into_owned();
                 let mut out = Vec::new();
-                for a in answer(&l) {
+                for a in answer(&text) {
                     out.extend_from_slice(a.as_bytes());
                     out.extend_from_slice(b"\r\n");
                 }
@@ -351,12 +329,9 @@ pub async fn scripted_robot<S: AsyncRead + AsyncWrite + Unpin>(
 pub fn epuck1_banner() -> Vec<String> {
     vec![
         epuckd::virtual_robot::firmware::EPUCK1_VERSION.to_string(),
-        epuckd::virtual_robot::firmware::HW_VERSION.to_string(),
+        "HW version: FFF7".to_string(),
     ]
 }
-
-/// The e-puck1 stop as the session sends it last: `-'D'` 0, 0 and the batch's 0x00.
-pub const EPUCK1_STOP_TERMINATED: [u8; 6] = [0xBC, 0, 0, 0, 0, 0];
 
 /// A child process killed (and reaped) when the test ends, however it ends.
 pub struct Child(pub std::process::Child);
