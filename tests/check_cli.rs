@@ -149,3 +149,27 @@ fn the_simulator_drives_and_counts_steps() {
     assert!(text.contains("forward: 200/200"), "{text}");
     assert!(text.contains("back: -200/-200"), "{text}");
 }
+
+#[test]
+fn expect_obstacle_fails_a_sensor_that_never_sees_one() {
+    // The pen's robot starts in free space and nobody holds an obstacle: IR0 is reported.
+    let dir = tempfile::tempdir().unwrap();
+    let (out, text) = check(
+        dir.path(),
+        &[
+            "--transport",
+            "sim",
+            "--world",
+            "pen",
+            "--expect-obstacle",
+            "--obstacle-timeout-s",
+            "1",
+        ],
+    );
+    assert_eq!(out.status.code(), Some(1), "{text}");
+    assert!(text.contains("hold an object 1-2 cm in front of IR0"), "{text}");
+    assert!(
+        text.contains("IR0 did not see the obstacle within 1 s"),
+        "{text}"
+    );
+}

@@ -63,6 +63,17 @@ pub struct Args {
     /// counters. The robot needs ~10 cm free all round.
     #[arg(long = "move")]
     pub drive: bool,
+    /// Test every IR sensor with an obstacle: after the free-space reads, check asks for an
+    /// object (a hand, a box) 1–2 cm in front of IR0, IR1, … in turn and waits until that
+    /// sensor sees it. A sensor that never does fails the check. Without this flag a
+    /// sensor that reads 0 throughout is reported as seeing nothing: the robots report
+    /// calibrated readings (the e-puck2 calibrates at boot), 0 in free space.
+    #[arg(long)]
+    pub expect_obstacle: bool,
+    /// With --expect-obstacle: how long to wait for each sensor, s.
+    #[arg(long, default_value_t = 15, value_name = "S",
+          value_parser = clap::value_parser!(u64).range(1..=600))]
+    pub obstacle_timeout_s: u64,
     /// Deadline of one exchange, ms (a Bluetooth link can stall for seconds).
     #[arg(long, default_value_t = 2000, value_name = "MS")]
     pub timeout_ms: u64,
@@ -535,10 +546,9 @@ async fn sensors(
     ));
     for (i, st) in sensor_stats(&prox).iter().enumerate() {
         let flag = if st.max == 0 {
-            f.failures.push(format!(
-                "IR{i} reads 0 every time (stuck at 0: a dead sensor?)"
-            ));
-            "  <- stuck at 0"
+            // Calibrated readings: 0 is free space on a healthy robot, and a dead sensor
+            // reads the same. Only an obstacle tells them apart (--expect-obstacle).
+            "  <- nothing near (0 in free space; --expect-obstacle tests the sensor)"
         } else if st.min >= 4095 {
             f.failures.push(format!(
                 "IR{i} reads 4095 every time (saturated: blinded, or the robot is touching something)"
@@ -557,6 +567,10 @@ async fn sensors(
             "  IR{i}: min {:4} mean {:7.1} max {:4}{flag}",
             st.min, st.mean, st.max
         ));
+    }
+    if a.expect_obstacle {
+        let free: Vec<u16> = sensor_stats(&prox).iter().map(|st| st.max).collect();
+        obstacles(s, a, &free, f, latencies).await?;
     }
     if amb.is_empty() {
         say("ambient: not reported on this link");
@@ -577,6 +591,55 @@ async fn sensors(
                 "  a{i}: min {:4} mean {:7.1} max {:4}{flag}",
                 st.min, st.mean, st.max
             ));
+        }
+    }
+    Ok(())
+}
+
+/// How far above its free-space maximum a sensor must read to count as seeing the obstacle.
+const OBSTACLE_RISE: u16 = 200;
+
+/// `--expect-obstacle`: each sensor in turn must rise [`OBSTACLE_RISE`] above its
+/// free-space maximum within the timeout while the user holds an object in front of it.
+async fn obstacles(
+    s: &mut Session,
+    a: &Args,
+    free: &[u16],
+    f: &mut Findings,
+    latencies: &mut Vec<Duration>,
+) -> Result<(), epuckd::link::LinkError> {
+    let req = SensorRequest {
+        proximity: true,
+        ambient: false,
+        camera: false,
+        steps: false,
+    };
+    let wait = Duration::from_secs(a.obstacle_timeout_s);
+    let mut tick = tokio::time::interval(CYCLE);
+    for (i, &base) in free.iter().enumerate() {
+        let want = base.saturating_add(OBSTACLE_RISE);
+        say(&format!(
+            "obstacle: hold an object 1-2 cm in front of IR{i} (waiting up to {} s for a reading >= {want})",
+            wait.as_secs()
+        ));
+        let end = tokio::time::Instant::now() + wait;
+        let mut best = 0u16;
+        loop {
+            tick.tick().await;
+            let v = timed(s, req, latencies).await?.proximity[i];
+            best = best.max(v);
+            if v >= want {
+                say(&format!("  IR{i}: sees it ({v})"));
+                break;
+            }
+            if tokio::time::Instant::now() >= end {
+                say(&format!("  IR{i}: never reached {want} (best {best})  <- dead?"));
+                f.failures.push(format!(
+                    "IR{i} did not see the obstacle within {} s (best {best}, free space {base}): a dead sensor?",
+                    wait.as_secs()
+                ));
+                break;
+            }
         }
     }
     Ok(())
