@@ -167,7 +167,10 @@ fn expect_obstacle_fails_a_sensor_that_never_sees_one() {
         ],
     );
     assert_eq!(out.status.code(), Some(1), "{text}");
-    assert!(text.contains("hold an object 1-2 cm in front of IR0"), "{text}");
+    assert!(
+        text.contains("hold an object 1-2 cm in front of IR0"),
+        "{text}"
+    );
     assert!(
         text.contains("IR0 did not see the obstacle within 1 s"),
         "{text}"

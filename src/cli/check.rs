@@ -633,7 +633,9 @@ async fn obstacles(
                 break;
             }
             if tokio::time::Instant::now() >= end {
-                say(&format!("  IR{i}: never reached {want} (best {best})  <- dead?"));
+                say(&format!(
+                    "  IR{i}: never reached {want} (best {best})  <- dead?"
+                ));
                 f.failures.push(format!(
                     "IR{i} did not see the obstacle within {} s (best {best}, free space {base}): a dead sensor?",
                     wait.as_secs()

@@ -173,8 +173,10 @@ fn le16(lo: u8, hi: u8) -> i32 {
 /// standing flat and still, full battery, nothing on the I2C bus.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Readings {
-    /// Accelerometer, filtered (binary `-'a'`, ASCII `A`) and raw (`0xF8`).
+    /// Accelerometer, filtered (binary `-'a'`, ASCII `A`).
     pub acc: [i16; 3],
+    /// Accelerometer, raw (the e-puck2 `0xF8` block).
+    pub acc_raw: [i16; 3],
     /// Spherical acceleration: magnitude, orientation, inclination (binary `-'A'`, `0xF8`).
     pub acc_spherical: [f32; 3],
     /// Gyro rates.
@@ -205,6 +207,7 @@ impl Readings {
                 RobotModel::Epuck1 => [2048, 2048, 2848],
                 RobotModel::Epuck2 => [0, 0, 800],
             },
+            acc_raw: [0, 0, 800],
             acc_spherical: [800.0, 0.0, 0.0],
             gyro: [0; 3],
             magnetometer: [0.0; 3],
@@ -259,7 +262,9 @@ pub struct SercomFirmware {
     commands: u64,
     overflowed: bool,
     log: Option<Vec<Executed>>,
-    volatile: Vec<(usize, usize)>,
+    /// Buffer bytes that hold a time-dependent value (a step count), stale copies included.
+    volatile: Vec<bool>,
+    volatile_next: bool,
     volatile_out: Vec<(u64, u64)>,
     out_offset: u64,
 }
@@ -294,7 +299,8 @@ impl SercomFirmware {
             commands: 0,
             overflowed: false,
             log: None,
-            volatile: Vec::new(),
+            volatile: vec![false; BUFFER_SIZE],
+            volatile_next: false,
             volatile_out: Vec::new(),
             out_offset: 0,
         }
@@ -455,7 +461,10 @@ impl SercomFirmware {
 
     fn put(&mut self, at: usize, b: u8) {
         match self.buf.get_mut(at) {
-            Some(x) => *x = b,
+            Some(x) => {
+                *x = b;
+                self.volatile[at] = self.volatile_next;
+            }
             None => self.overflowed = true,
         }
     }
@@ -541,18 +550,14 @@ impl SercomFirmware {
                 }
                 self.image = img;
             }
-            for &(a, b) in &self.volatile {
-                if a < n {
-                    self.volatile_out.push((
-                        self.out_offset + a as u64,
-                        self.out_offset + b.min(n) as u64,
-                    ));
-                }
+            let marks: Vec<usize> = (0..n).filter(|&a| self.volatile[a]).collect();
+            for a in marks {
+                let at = self.out_offset + a as u64;
+                self.volatile_out.push((at, at + 1));
             }
             self.send(&self.buf[..n].to_vec(), out);
         }
         self.image_at = None;
-        self.volatile.clear();
         self.i = 0;
         self.state = ParserState::Idle;
         self.log(Exec::BatchEnd { reply: n });
@@ -707,12 +712,12 @@ impl SercomFirmware {
                 self.push(0);
             }
             0x08 => {
-                let at = self.i;
                 let s = self.all_sensors_now(body);
-                for x in s.to_bytes(SENSORS_LEN_SERIAL) {
+                for (k, x) in s.to_bytes(SENSORS_LEN_SERIAL).into_iter().enumerate() {
+                    self.volatile_next = (79..83).contains(&k);
                     self.push(x);
                 }
-                self.volatile.push((at + 79, at + 83));
+                self.volatile_next = false;
             }
             0x09 => {
                 let mut p = [0u8; ACTUATORS_LEN];
@@ -740,18 +745,18 @@ impl SercomFirmware {
     }
 
     fn steps<B: Body>(&mut self, body: &B) {
-        let at = self.i;
         let [l, r] = body.steps();
+        self.volatile_next = true;
         self.push16(l);
         self.push16(r);
-        self.volatile.push((at, at + 4));
+        self.volatile_next = false;
     }
 
     fn all_sensors_now<B: Body>(&self, body: &mut B) -> AllSensors {
         let mut s = Self::all_sensors(self.model, body);
         let r = self.readings;
         let e = &mut s.extras;
-        e.acc = r.acc;
+        e.acc = r.acc_raw;
         e.acc_spherical = r.acc_spherical;
         e.gyro = r.gyro;
         e.magnetometer = r.magnetometer;
@@ -968,7 +973,9 @@ impl SercomFirmware {
                 let s = body.steps().map(i64::from);
                 let at = self.out_offset;
                 let text = join('q', &s);
+                self.volatile_next = true;
                 self.reply_buf(&text, out);
+                self.volatile_next = false;
                 self.volatile_out.push((at, at + text.len() as u64));
             }
             // `R` is commented out in both parsers: nothing happens, nothing is answered.
