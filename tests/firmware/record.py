@@ -147,8 +147,13 @@ def main():
         path = os.path.join(here, f"{robot}.jsonl")
         with open(path + ".tmp", "w") as f:
             for k in range(args.streams):
-                data = stream(r, robot)
-                out, wheels, state = run(fw, robot, data, sc.name)
+                while True:
+                    data = stream(r, robot)
+                    out, wheels, state = run(fw, robot, data, sc.name)
+                    # A stream that reached the help text (an `H` inside garbage) is
+                    # dropped: the model does not reproduce it, and it is not ours to keep.
+                    if b'"A"' not in out:
+                        break
                 f.write(json.dumps({"input": data.hex(), "output": out.hex(),
                                     "wheels": wheels, "state": state}) + "\n")
         os.replace(path + ".tmp", path)
