@@ -84,9 +84,10 @@ pub mod cmd {
     pub const I2C_READ: u8 = 0xA7;
 }
 
-/// e-puck1 image buffer (`BUFFER_SIZE` in asercom's `memory.h`, §1.5).
+/// e-puck1 image buffer the PC side plans for: the dsPIC firmware's 3,456 bytes, smaller
+/// than the 4,139 of the e-puck2 firmware's port (§1.5).
 pub const EPUCK1_IMAGE_BUFFER: usize = 3456;
-/// e-puck2 image limit (`IMAGE_MAX_SIZE`, §2.2).
+/// e-puck2 image limit (the buffer less the 3-byte header, §2.2).
 pub const EPUCK2_IMAGE_BUFFER: usize = 4136;
 /// Zeros that open the stop from any parser state: enough to complete the longest argument
 /// list (35 bytes of `-'w'`) and end the batch (docs/protocols.md §1.2, §5.2 item 3).
