@@ -555,7 +555,8 @@ impl SercomFirmware {
                 let at = self.out_offset + a as u64;
                 self.volatile_out.push((at, at + 1));
             }
-            self.send(&self.buf[..n].to_vec(), out);
+            let reply = self.buf[..n].to_vec();
+            self.send(&reply, out);
         }
         self.image_at = None;
         self.i = 0;
@@ -701,8 +702,8 @@ impl SercomFirmware {
                 }
             }
             b'W' => {
-                for k in 0..3 {
-                    self.i2c[k] = (self.i2c[k] & !0xFF) | i32::from(a[k]);
+                for (reg, byte) in self.i2c.iter_mut().zip(&a[..3]) {
+                    *reg = (*reg & !0xFF) | i32::from(*byte);
                 }
             }
             b'Y' => {
@@ -896,9 +897,9 @@ impl SercomFirmware {
             b'C' => self.reply_buf(&format!("c,{}", r.selector), out),
             b'D' => {
                 let v = f(2);
-                for k in 0..2 {
-                    if let Some(x) = v[k] {
-                        self.speed[k] = x;
+                for (dst, x) in self.speed.iter_mut().zip(&v[..2]) {
+                    if let Some(x) = x {
+                        *dst = *x;
                     }
                 }
                 self.motors(body);
@@ -961,9 +962,9 @@ impl SercomFirmware {
             }
             b'P' => {
                 let v = f(2);
-                for k in 0..2 {
-                    if let Some(x) = v[k] {
-                        self.position[k] = x;
+                for (dst, x) in self.position.iter_mut().zip(&v[..2]) {
+                    if let Some(x) = x {
+                        *dst = *x;
                     }
                 }
                 body.set_steps(self.position[0], self.position[1]);
@@ -1000,18 +1001,18 @@ impl SercomFirmware {
             }
             b'W' => {
                 let v = f(3);
-                for k in 0..3 {
-                    if let Some(x) = v[k] {
-                        self.i2c[k] = x;
+                for (dst, x) in self.i2c.iter_mut().zip(&v[..3]) {
+                    if let Some(x) = x {
+                        *dst = *x;
                     }
                 }
                 self.reply("w", out);
             }
             b'Y' => {
                 let v = f(2);
-                for k in 0..2 {
-                    if let Some(x) = v[k] {
-                        self.i2c[k] = x;
+                for (dst, x) in self.i2c.iter_mut().zip(&v[..2]) {
+                    if let Some(x) = x {
+                        *dst = *x;
                     }
                 }
                 let s = format!("y,{},{}", self.i2c[0], self.i2c[1]);
