@@ -14,9 +14,8 @@
 //! stimulation `ε_im = k1 Σ_j (1 − P_ij) I_nj C_ij C_nj` (eq 9), suppression
 //! `δ_im = k2 Σ_j P_nj I_ij C_ij C_nj` (eq 10), `(S_im)_2 = P_im + ε_im − δ_im` (eq 11), clones
 //! `N_im ← b (S_im)_2 + N_im (1 − k3)` (eq 7, floored at 0), all `C` recomputed (eq 8), and
-//! β = argmax_i `λ_im = C_im (S_im)_2` (eq 12). b = 100, k1 = 0.85, k2 = 1.10 as in §6.4;
-//! the death rate k3 is calibrated (see [`AisConfig::k3`]); the paper's literal k3 = 0 is
-//! `config/paper-literal.toml`. α's own set is left out of eqs 9–10 (§5.2, "the other
+//! β = argmax_i `λ_im = C_im (S_im)_2` (eq 12). b = 100, k1 = 0.85, k2 = 1.10, k3 = 0 as in
+//! §6.4 (see [`AisConfig::k3`]). α's own set is left out of eqs 9–10 (§5.2, "the other
 //! antibodies"). Ties go to the lowest set index. Without idiotypic effects β = α.
 //!
 //! Learning (§5.3): the antibody that acted is scored, `P ← clamp(P + score)`, then eq 6
@@ -108,12 +107,11 @@ pub struct AisConfig {
     pub k1: f64,
     /// k2 of eq 10, suppression (1.10).
     pub k2: f64,
-    /// k3 of eq 7, the clone death rate. **Deviates from the paper**: §6.4 states k3 = 0,
-    /// chosen with b, k1, k2 "to yield a mean idiotypic difference rate of approximately
-    /// 20 %". With k3 = 0, eq 7 makes N a running sum of use and SIE's share of selections
-    /// with α ≠ β (pooled over steps) is 9–12 % in our simulator; the default 0.03 (clones
-    /// relax towards `b S₂ / k3`) is the smallest change of one constant that brings it to
-    /// 16–22 % in world3, world4 and pen (`experiments calibrate`, docs/stl.md). Paper: 0.
+    /// k3 of eq 7, the clone death rate (§6.4: 0, the default). §6.4 chose b, k1, k2, k3 "to
+    /// yield a mean idiotypic difference rate of approximately 20 %"; read as the mean of
+    /// the per-trial rates, as the paper reports its other figures, the paper's k3 = 0 gives
+    /// SIE 20.5 / 16.1 / 26.1 % in world3 / world4 / pen (docs/stl.md). A k3 > 0 makes the
+    /// clone counts relax towards `b S₂ / k3` and raises the rate.
     pub k3: f64,
     /// Floor clone counts at `clone_floor` (docs/algorithm.md §6.2: floor at 0).
     pub clone_floor_enabled: bool,
@@ -165,7 +163,7 @@ impl Default for AisConfig {
             b: 100.0,
             k1: 0.85,
             k2: 1.10,
-            k3: 0.03,
+            k3: 0.0,
             clone_floor_enabled: true,
             clone_floor: 0.0,
             self_interaction: false,

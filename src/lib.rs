@@ -2,7 +2,7 @@
 //! robots.
 //!
 //! * The learning core — [`antigen`], [`antibody`], [`rl`], [`ais`], [`hdc`],
-//!   [`controller`], [`seeds`], [`config`] — is sans-IO and deterministic: no tokio, no clock,
+//!   [`controller`], [`seeds`], [`config`], [`paper`] — is sans-IO and deterministic: no tokio, no clock,
 //!   no I/O; randomness only from a seeded RNG passed in.
 //! * [`proto`] holds one `tokio_util::codec` codec per wire format; [`link`] turns serial
 //!   ports, TCP sockets and in-memory pipes into byte streams and runs the session with a
@@ -18,6 +18,7 @@ pub mod antigen;
 pub mod config;
 pub mod controller;
 pub mod hdc;
+pub mod paper;
 pub mod rl;
 pub mod seeds;
 pub mod trial;

@@ -551,6 +551,11 @@ pub struct SeedingConfig {
     /// `[random_p_min, random_p_max)`, as for null antibodies and unseeded systems, instead
     /// of eq 4's all-equal values (default true; false is the paper's text).
     pub untested_random: bool,
+    /// Tell tied P apart within an antigen (clamped at 1, or floored): by the unclamped
+    /// `E μ`, then E, then at random, separated by [`TIE_STEP`] per rank (default true). The
+    /// paper is silent on ties; its closest reading is `false`: tied P stay equal and the
+    /// first stage's argmax takes the lowest set index (docs/algorithm.md §6.2 item 8).
+    pub separate_ties: bool,
 }
 
 impl Default for SeedingConfig {
@@ -559,17 +564,20 @@ impl Default for SeedingConfig {
             scaling: Eq4Scaling::Fixed,
             p_floor: 0.05,
             untested_random: true,
+            separate_ties: true,
         }
     }
 }
 
 impl SeedingConfig {
-    /// The paper's text: fixed φ, no floor, untested columns as eq 4 gives them.
+    /// The paper's text: fixed φ, no floor, untested columns as eq 4 gives them, ties left
+    /// to the first stage's argmax.
     pub fn paper() -> SeedingConfig {
         SeedingConfig {
             scaling: Eq4Scaling::Fixed,
             p_floor: 0.0,
             untested_random: false,
+            separate_ties: false,
         }
     }
 }
@@ -626,6 +634,9 @@ pub enum Decided {
     Random,
     /// No antibody of the antigen acted in the final LTL run: random P.
     Untested,
+    /// Tied P left tied (`separate_ties = false`): the lowest set index, as the first
+    /// stage's argmax breaks ties.
+    Index,
 }
 
 /// The antibody one antigen starts with.
@@ -783,7 +794,7 @@ impl SeedsFile {
             });
             let untied: Vec<f64> = vals.iter().map(|x| x.1).collect();
             let mut k = 0;
-            while k < vals.len() {
+            while knobs.separate_ties && k < vals.len() {
                 let mut n = 1;
                 while k + n < vals.len() && vals[k + n].1 == vals[k].1 {
                     n += 1;
@@ -833,6 +844,7 @@ impl SeedsFile {
                     _ if top.source == PSource::Untested => Decided::Untested,
                     None => Decided::P,
                     Some(&(_, s, _)) if s.untied != top.untied => Decided::P,
+                    Some(_) if !knobs.separate_ties => Decided::Index,
                     Some(&(k, _, b)) if b.e * mu[k] != a.e * mu[i] => Decided::Product,
                     Some(&(_, _, b)) if b.e != a.e => Decided::E,
                     Some(_) => Decided::Random,
@@ -882,6 +894,7 @@ impl SeedsFile {
                             Decided::E => "E (tied P, E·μ)",
                             Decided::Random => "random (full tie)",
                             Decided::Untested => "random (untested antigen)",
+                            Decided::Index => "set index (ties kept)",
                         }
                     );
                 }
@@ -1025,7 +1038,20 @@ mod tests {
         assert!((mu[0] - 0.75).abs() < 1e-12 && (mu[1] - 0.25).abs() < 1e-12);
         // The largest E μ: antigen 1 of set 0, 100 × 0.75.
         assert!((f.largest_e_mu(8.0).unwrap() - 75.0).abs() < 1e-12);
-        let paper = p_of(&f, &SeedingConfig::paper(), 1);
+        // The paper's text, ties left to the first stage's argmax: antigen 1's E μ = 75, 25
+        // both clamp to 1 and stay tied; antigen 3's 0 and 0 too.
+        let literal = p_of(&f, &SeedingConfig::paper(), 1);
+        assert_eq!((literal[0][1], literal[1][1]), (1.0, 1.0));
+        assert_eq!((literal[0][3], literal[1][3]), (0.0, 0.0));
+        assert!((literal[1][0] - 0.5).abs() < 1e-12);
+        let paper = p_of(
+            &f,
+            &SeedingConfig {
+                separate_ties: true,
+                ..SeedingConfig::paper()
+            },
+            1,
+        );
         // antigen 0: E μ = 30, 10 → P = clamp(1.5) = 1, 0.5.
         assert_eq!(paper[0][0], 1.0);
         assert!((paper[1][0] - 0.5).abs() < 1e-12);

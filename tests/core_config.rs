@@ -145,10 +145,12 @@ fn paper_literal_config_has_the_papers_constants() {
     );
     assert!(!c.ais.self_interaction);
     assert!(!c.hdc.track_target);
-    // the only difference from the defaults is k3
+    // It differs from the defaults in exactly the knobs the defaults deviate in
+    // (`epuckd::paper`): the seeding, the penalty counter and the LTL obstacle scale.
     let mut d = Config::default();
-    assert_ne!(d.ais.k3, 0.0);
-    d.ais.k3 = 0.0;
+    d.ais.seeding = epuckd::seeds::SeedingConfig::paper();
+    d.ais.penalty_resets_counter = false;
+    d.rl.ltl.obstacle_scale = 10.0;
     assert_eq!(c, d);
 }
 

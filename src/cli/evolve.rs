@@ -271,6 +271,14 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
     let world = epuck_sim::World::load(&args.world)
         .map_err(|e| anyhow::anyhow!("--world {}: {e}", args.world))?;
     check_ltl_world(&args.world, &world)?;
+    let deviations = epuckd::paper::deviations_in(&cfg_file, epuckd::paper::Scope::Evolve);
+    if !args.quiet && !deviations.is_empty() {
+        let list: Vec<String> = deviations.iter().map(ToString::to_string).collect();
+        eprintln!(
+            "constants that deviate from the paper's text: {}",
+            list.join("; ")
+        );
+    }
     let mut eval = cfg_file.eval.clone();
     eval.ltl.perception.antigens = scheme;
     if let Some(p) = args.physics {
@@ -491,4 +499,24 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
         .map_err(|e| anyhow::anyhow!("{e}"))?;
     print!("{table}");
     Ok(ExitCode::SUCCESS)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use epuckd::paper::{Scope, deviations_in};
+
+    /// `config/paper-literal-evolve.toml` loads and leaves no knob of the list away from
+    /// the paper; the defaults deviate in the LTL obstacle scale only.
+    #[test]
+    fn paper_literal_evolve_file_is_literal() {
+        let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/paper-literal-evolve.toml");
+        let cfg = load_config(Some(&p)).unwrap();
+        assert_eq!(deviations_in(&cfg, Scope::Evolve), vec![]);
+        let d: Vec<&str> = deviations_in(&EvolveConfig::default(), Scope::Evolve)
+            .iter()
+            .map(|d| d.knob.key)
+            .collect();
+        assert_eq!(d, ["eval.ltl.rl.ltl.obstacle_scale"]);
+    }
 }

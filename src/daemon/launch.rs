@@ -361,6 +361,14 @@ pub async fn run(
             s.firmware().unwrap_or("no firmware string")
         );
     }
+    let deviations = crate::paper::deviations(config);
+    if !deviations.is_empty() {
+        let list: Vec<String> = deviations.iter().map(ToString::to_string).collect();
+        tracing::info!(
+            "constants that deviate from the paper's text: {}",
+            list.join("; ")
+        );
+    }
 
     let header = session_header(
         config,

@@ -256,8 +256,16 @@ pub struct Totals {
     pub sum_collisions: u64,
     /// Sum of q over finished runs.
     pub sum_q: f64,
-    /// Sum of the per-run idiotypic difference rates.
+    /// Sum of the per-run idiotypic difference rates (their mean is the paper's "mean
+    /// idiotypic difference rate", §6.4, as it reports every figure as a mean over trials).
     pub sum_difference_rate: f64,
+    /// Cycles with α ≠ β over all runs (the pooled rate's numerator; absent in state files
+    /// of earlier versions).
+    #[serde(default)]
+    pub differences: u64,
+    /// Cycles over all runs.
+    #[serde(default)]
+    pub cycles: u64,
 }
 
 impl Totals {
@@ -274,6 +282,18 @@ impl Totals {
         self.sum_collisions += u64::from(s.collisions);
         self.sum_q += s.q;
         self.sum_difference_rate += s.idiotypic_difference_rate;
+        // The run's count of differences, back from its rate (exact: rate = d / cycles).
+        self.differences += (s.idiotypic_difference_rate * s.cycles as f64).round() as u64;
+        self.cycles += s.cycles;
+    }
+
+    /// The difference rate pooled over all cycles of the finished runs (0 without cycles).
+    pub fn pooled_difference_rate(&self) -> f64 {
+        if self.cycles == 0 {
+            0.0
+        } else {
+            self.differences as f64 / self.cycles as f64
+        }
     }
 
     fn mean(&self, sum: f64) -> f64 {
@@ -289,7 +309,7 @@ impl fmt::Display for Totals {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(
             f,
-            "total: runs={} found={} failures={} (time_cap={} collision_cap={}) mean T={:.1} s mean C={:.2} mean q={:.1} mean idiotypic_difference_rate={:.1}%",
+            "total: runs={} found={} failures={} (time_cap={} collision_cap={}) mean T={:.1} s mean C={:.2} mean q={:.1} mean idiotypic_difference_rate={:.1}% pooled_idiotypic_difference_rate={:.1}%",
             self.runs,
             self.found,
             self.time_cap + self.collision_cap,
@@ -298,7 +318,8 @@ impl fmt::Display for Totals {
             self.mean(self.sum_t_s),
             self.mean(self.sum_collisions as f64),
             self.mean(self.sum_q),
-            100.0 * self.mean(self.sum_difference_rate)
+            100.0 * self.mean(self.sum_difference_rate),
+            100.0 * self.pooled_difference_rate()
         )
     }
 }
@@ -374,6 +395,37 @@ mod tests {
         let line = s.to_string();
         assert!(line.starts_with("run 7 found: T=0.8 s C=0 q=0.4"), "{line}");
         assert!(line.contains("idiotypic_difference_rate=20.0%"), "{line}");
+    }
+
+    /// The paper's mean rate is the mean over runs; the pooled rate weighs runs by length.
+    #[test]
+    fn totals_mean_and_pooled_difference_rate() {
+        let mut tot = Totals::default();
+        for (rate, cycles) in [(0.5, 2), (0.1, 10)] {
+            tot.add(&RunSummary {
+                run: 1,
+                t_s: 1.0,
+                collisions: 0,
+                q: 0.5,
+                outcome: Outcome::Found,
+                idiotypic_difference_rate: rate,
+                cycles,
+                missed_ticks: 0,
+                link_faults: 0,
+                link_down_s: 0.0,
+                contacts: None,
+            });
+        }
+        assert_eq!((tot.differences, tot.cycles), (2, 12));
+        let line = tot.to_string();
+        assert!(
+            line.contains("mean idiotypic_difference_rate=30.0%"),
+            "{line}"
+        );
+        assert!(
+            line.contains("pooled_idiotypic_difference_rate=16.7%"),
+            "{line}"
+        );
     }
 
     #[test]

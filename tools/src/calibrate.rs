@@ -463,9 +463,9 @@ fn tick(v: f64) -> String {
     format!("{v}")
 }
 
-/// The heat maps of every grid in `rows`: the difference rate pooled over steps (the
-/// calibration target; band 15–25 % framed)
-/// and mean ˢT, over all worlds; `chosen` (b, k3) / (k1, k2) gets a thick frame.
+/// The heat maps of every grid in `rows`: the difference rate as the mean of the per-trial
+/// rates (the calibration target, as the paper reports its means; band 15–25 % framed) and
+/// mean ˢT, over all worlds; `chosen` (b, k3) / (k1, k2) gets a thick frame.
 pub fn write_maps(
     rows: &[CellRow],
     chosen: &[(GridKind, f64, f64)],
@@ -488,8 +488,8 @@ pub fn write_maps(
                     ))
                 })
         };
-        let (rv, cv, m) = matrix(rows, kind, "all", |r| r.pooled_rate);
-        let title = format!("SIE idiotypic difference rate (pooled over steps), {ry} x {cx}");
+        let (rv, cv, m) = matrix(rows, kind, "all", |r| r.run_rate);
+        let title = format!("SIE idiotypic difference rate (mean per trial), {ry} x {cx}");
         let map = HeatMap {
             title: &title,
             x_label: cx,
@@ -526,7 +526,7 @@ pub fn write_maps(
     Ok(written)
 }
 
-/// Markdown tables of the grids (for the report): per cell, the pooled and per-run rates,
+/// Markdown tables of the grids (for the report): per cell, the per-trial mean and pooled rates,
 /// ˢT, ˢq and failures over all worlds and seeds files, the per-world per-run rates and the
 /// per-seeds-file per-run rates.
 pub fn markdown(rows: &[CellRow]) -> String {
@@ -538,7 +538,7 @@ pub fn markdown(rows: &[CellRow]) -> String {
         let (ry, cx) = kind.axes();
         let _ = writeln!(
             s,
-            "\n| {ry} | {cx} | n | rate pooled | rate per run | world3 | world4 | pen | per seeds file | ˢT (s) | ˢq | fail |\n|---|---|---|---|---|---|---|---|---|---|---|---|"
+            "\n| {ry} | {cx} | n | rate per trial (mean) | rate pooled | world3 | world4 | pen | per seeds file | ˢT (s) | ˢq | fail |\n|---|---|---|---|---|---|---|---|---|---|---|---|"
         );
         for r in rows
             .iter()
@@ -566,8 +566,8 @@ pub fn markdown(rows: &[CellRow]) -> String {
                 r.row,
                 r.col,
                 r.n,
-                pct(r.pooled_rate),
                 pct(r.run_rate),
+                pct(r.pooled_rate),
                 w(STL_WORLDS[0]),
                 w(STL_WORLDS[1]),
                 w(STL_WORLDS[2]),

@@ -90,6 +90,21 @@ pub struct GaRun {
     pub tau_wall_s: f64,
 }
 
+/// The GA's evaluation settings from the experiments' configuration: its perception, RL
+/// (the LTL column of Table 4), antibody semantics and simulator, so a `--config` such as
+/// config/paper-literal.toml reaches the evolved seeds and the LTL experiments too. The
+/// defaults are the GA's own (`EvalConfig::default()`).
+pub fn eval_config(config: &Config) -> EvalConfig {
+    let mut eval = EvalConfig {
+        sim: config.sim,
+        ..EvalConfig::default()
+    };
+    eval.ltl.perception = config.perception.clone();
+    eval.ltl.rl = config.rl.clone();
+    eval.ltl.antibody = config.antibody.clone();
+    eval
+}
+
 /// Run one GA to the end.
 pub fn run_ga(
     world: &str,
@@ -172,10 +187,7 @@ pub fn evolve_stl_seeds(
     out: &Path,
     attempts: u32,
 ) -> anyhow::Result<SeedsSource> {
-    let mut eval = EvalConfig {
-        sim: config.sim,
-        ..EvalConfig::default()
-    };
+    let mut eval = eval_config(config);
     eval.ltl.perception.antigens = scheme;
     let base = seeds_ga_seed(base_seed, e, file_index);
     let params = GaParams {
@@ -276,10 +288,7 @@ pub fn run_ltl_trials(
             knobs: GaKnobs::default(),
             max_generations: None,
         };
-        let eval = EvalConfig {
-            sim: cfg.config.sim,
-            ..EvalConfig::default()
-        };
+        let eval = eval_config(&cfg.config);
         let (run, problem) = run_ga(world, eval, LimitsKind::Table2, params)?;
         let lq_rerun = rerun_quality(problem.inner(), &run.result, seed)?;
         let last = run
@@ -318,4 +327,16 @@ pub fn run_ltl_trials(
     }
     pb.finish();
     Ok((rows, history))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The default configuration gives the GA's default evaluation: the checked-in seeds
+    /// and LTL rows do not move.
+    #[test]
+    fn default_config_is_the_gas_default_evaluation() {
+        assert_eq!(eval_config(&Config::default()), EvalConfig::default());
+    }
 }

@@ -62,40 +62,13 @@ fn one_file() -> u8 {
     1
 }
 
-/// The STL constants of `cfg` that differ from the paper's text: eq 7's b and k3, eqs 9–10's
-/// k1 and k2 (§6.4), the self-interaction of eqs 9–10 (§5.2), the HDC's target tracking (§3)
-/// and eq 4's φ when it is not the one constant (§5.1).
+/// The constants of `cfg` that differ from the paper's text, one `key = value (paper: …)`
+/// each: `epuckd::paper`'s list, computed from the run's own configuration.
 pub fn paper_deviations(cfg: &epuckd::config::Config) -> Vec<String> {
-    let mut out = Vec::new();
-    for (k, v, p) in [
-        ("ais.b", cfg.ais.b, 100.0),
-        ("ais.k1", cfg.ais.k1, 0.85),
-        ("ais.k2", cfg.ais.k2, 1.10),
-        ("ais.k3", cfg.ais.k3, 0.0),
-    ] {
-        if v != p {
-            out.push(format!("{k} = {v} (paper §6.4: {p})"));
-        }
-    }
-    if cfg.ais.self_interaction {
-        out.push(
-            "ais.self_interaction = true (paper §5.2: α against the other antibodies only)".into(),
-        );
-    }
-    if cfg.hdc.track_target {
-        out.push("hdc.track_target = true (paper §3: the HDC only wanders)".into());
-    }
-    let scaling = match cfg.ais.seeding.scaling {
-        epuckd::seeds::Eq4Scaling::Fixed => None,
-        epuckd::seeds::Eq4Scaling::PerAntigen => Some("per_antigen"),
-        epuckd::seeds::Eq4Scaling::FileMax => Some("file_max"),
-    };
-    if let Some(name) = scaling {
-        out.push(format!(
-            "ais.seeding.scaling = \"{name}\" (paper §5.1: P = E·μ / 20 for every antibody)"
-        ));
-    }
-    out
+    epuckd::paper::deviations(cfg)
+        .iter()
+        .map(ToString::to_string)
+        .collect()
 }
 
 impl Meta {
@@ -450,16 +423,17 @@ pub fn render(ds: &Dataset) -> String {
     if m.deviations.is_empty() {
         let _ = writeln!(
             out,
-            "Constants: the paper's literal ones (§6.4: b = 100, k3 = 0, k1 = 0.85, k2 = 1.10; \
-             §5.2: no idiotypic self-interaction; §3: the HDC only wanders).\n"
+            "Constants: every one of epuckd's list of the paper's values is at the paper's \
+             value in this run (config/paper-literal.toml: §6.4 b = 100, k3 = 0, k1 = 0.85, \
+             k2 = 1.10; §5.1 seeding by eq 4 alone; §5.3 penalties as worded; Table 4 as \
+             printed; §3 the HDC only wanders).\n"
         );
     } else {
         let _ = writeln!(
             out,
-            "Constants that deviate from the paper's text in this run: {}. k3 is calibrated to \
-             the ≈ 20 % idiotypic difference rate the paper tuned its constants for (see the \
-             calibration section when present, and docs/stl.md); `--config \
-             config/paper-literal.toml` runs the literal constants.\n",
+            "Constants that deviate from the paper's text in this run (computed from its \
+             configuration): {}. `--config config/paper-literal.toml` sets every one to the \
+             paper's value (docs/stl.md).\n",
             m.deviations.join("; ")
         );
     }
@@ -950,7 +924,7 @@ fn stl_section(out: &mut String, ds: &Dataset, e: Experiment) {
         );
         let _ = writeln!(
             out,
-            "| System | Set | n | ˢC | ˢT (s) | ˢq | sd ˢq | contacts | idiotypic difference rate |\n|---|---|---|---|---|---|---|---|---|"
+            "| System | Set | n | ˢC | ˢT (s) | ˢq | sd ˢq | contacts | idiotypic difference rate (mean per trial · pooled) |\n|---|---|---|---|---|---|---|---|---|"
         );
         for &(sys, set) in &rows {
             let cr = cell_rows(&ds.stl, e, sys, set, w);
@@ -967,9 +941,13 @@ fn stl_section(out: &mut String, ds: &Dataset, e: Experiment) {
             let q = cell_values(&ds.stl, e, sys, set, w, Metric::Q);
             let contacts: Vec<f64> = cr.iter().map(|r| f64::from(r.contacts)).collect();
             let diff: Vec<f64> = cr.iter().map(|r| 100.0 * r.difference_rate).collect();
+            let (d, n) = cr.iter().fold((0.0, 0u64), |(d, n), r| {
+                (d + r.difference_rate * r.cycles as f64, n + r.cycles)
+            });
+            let pooled = if n > 0 { 100.0 * d / n as f64 } else { 0.0 };
             let _ = writeln!(
                 out,
-                "| {} | {} | {} | {} | {} | {:.1} | {:.1} % |",
+                "| {} | {} | {} | {} | {} | {:.1} | {:.1} % · {pooled:.1} % |",
                 sys.label(),
                 set.label(),
                 cr.len(),
@@ -1732,10 +1710,15 @@ fn differences(out: &mut String, ds: &Dataset) {
                 .to_string()
         };
         items.push(format!(
-            "Idiotypic difference rate: {:.1} % for SIE and {:.1} % for UIE (mean per run), \
-             against the ≈ 20 % the paper tuned b = 100, k1 = 0.85, k2 = 1.10 to (§6.4).{tail}",
+            "Idiotypic difference rate: {:.1} % for SIE and {} for UIE (the mean of the \
+             per-trial rates), against the ≈ 20 % the paper tuned b = 100, k1 = 0.85, \
+             k2 = 1.10, k3 = 0 to (§6.4).{tail}",
             mean(&sie),
-            if uie.is_empty() { f64::NAN } else { mean(&uie) }
+            if uie.is_empty() {
+                "–".to_string()
+            } else {
+                format!("{:.1} %", mean(&uie))
+            }
         ));
     }
     // Ground-truth contacts far above the IR collision count.
@@ -1902,8 +1885,9 @@ pub fn acting_section(out: &mut String, ds: &Dataset, e: Experiment) {
     let _ = writeln!(
         out,
         "### What the controllers did ({})\n\nDifference rate = share of steps with α ≠ β: \
-         *pooled* = Σ differences / Σ steps over the world's runs, *per run* = the mean of the \
-         runs' rates (Table 8's column). Penalties = the §5.3 adjustments (more than 250 \
+         *per trial (mean)* = the mean of the runs' own rates (the figure compared with the \
+         paper's ≈ 20 %, as the paper reports means over trials), *pooled* = Σ differences / \
+         Σ steps over the world's runs. Penalties = the §5.3 adjustments (more than 250 \
          consecutive antigen-0 readings or more than 15 consecutive obstacle readings) per \
          1000 s of run time. *Sets / run · top set*: how many of the five sets answered the \
          antigen in a run (mean over the runs that met it) and the share of those steps taken \
@@ -1912,7 +1896,7 @@ pub fn acting_section(out: &mut String, ds: &Dataset, e: Experiment) {
     );
     let _ = writeln!(
         out,
-        "| System | Set | World | rate pooled | rate per run | penalties / 1000 s | antigen 0 steps | antigen 1 steps | antigen 0 sets / run · top set | antigen 1 sets / run · top set |\n|---|---|---|---|---|---|---|---|---|---|"
+        "| System | Set | World | rate per trial (mean) | rate pooled | penalties / 1000 s | antigen 0 steps | antigen 1 steps | antigen 0 sets / run · top set | antigen 1 sets / run · top set |\n|---|---|---|---|---|---|---|---|---|---|"
     );
     for &(sys, set) in &stl_rows(e) {
         for w in STL_WORLDS {
@@ -1981,8 +1965,8 @@ pub fn acting_section(out: &mut String, ds: &Dataset, e: Experiment) {
                 "| {} | {} | {w} | {:.1} % | {:.1} % | {:.2} | {} | {} | {} | {} |",
                 sys.label(),
                 set.label(),
-                100.0 * diffs as f64 / steps.max(1) as f64,
                 100.0 * mean(&per_run),
+                100.0 * diffs as f64 / steps.max(1) as f64,
                 if time > 0.0 {
                     1000.0 * pens as f64 / time
                 } else {
@@ -2140,9 +2124,10 @@ pub fn calibration_section(out: &mut String, ds: &Dataset) {
          approximately 20 %\" (§6.4) but published only the values (b = 100, k3 = 0, \
          k1 = 0.85, k2 = 1.10), not the map. Each cell below is a batch of SIE trials (the \
          sweep's SIE trial identities: the same layouts and controller seeds in every cell) with \
-         every other knob at its default; the rate maps show the share of selections with \
-         α ≠ β pooled over steps (the calibration target), the band 15–25 % framed and the \
-         default framed thick. The data: `calibrate.csv` in this directory.\n"
+         every other knob at its default; the rate maps show each trial's share of selections \
+         with α ≠ β averaged over the trials (the calibration target: the paper reports every \
+         figure as a mean over trials), the band 15–25 % framed and the default framed thick; \
+         the tables give the rate pooled over steps beside it. The data: `calibrate.csv` in this directory.\n"
     );
     for kind in [
         crate::calibrate::GridKind::BK3,
