@@ -797,7 +797,14 @@ impl IdiotypicNetwork {
         let total: f64 = self.n.sum();
         if total > 0.0 {
             let k = self.cfg.concentration_scale / total;
-            self.c.zip_apply(&self.n, |c, n| *c = k * n);
+            if k.is_finite() {
+                self.c.zip_apply(&self.n, |c, n| *c = k * n);
+            } else {
+                // A subnormal total makes Φ / ΣN overflow, and 0 · ∞ is NaN: divide first
+                // (each N / ΣN is at most 1 when the counts are not negative).
+                let phi = self.cfg.concentration_scale;
+                self.c.zip_apply(&self.n, |c, n| *c = n / total * phi);
+            }
         } else {
             self.c.fill(0.0);
         }
@@ -809,14 +816,23 @@ impl IdiotypicNetwork {
     }
 
     /// Eq 6 on column `j` (then clamp): skipped when disabled or the column mean is 0.
+    ///
+    /// `P ← P σ_j0 / σ_jt` as the factor `σ_j0 / σ_jt` times P. When the mean is so small
+    /// (subnormal) that the factor overflows, `0 · ∞` would be NaN: P is then divided by the
+    /// mean first, which is bounded by the column's length, so the result stays finite.
     pub fn rescale_column(&mut self, j: usize) {
         if !self.cfg.rescale {
             return;
         }
         let mean = self.p.column(j).mean();
         if mean > 0.0 {
-            let k = self.sigma0[j] / mean;
-            self.p.column_mut(j).apply(|x| *x *= k);
+            let sigma0 = self.sigma0[j];
+            let k = sigma0 / mean;
+            if k.is_finite() {
+                self.p.column_mut(j).apply(|x| *x *= k);
+            } else {
+                self.p.column_mut(j).apply(|x| *x = *x / mean * sigma0);
+            }
         }
         self.clamp_column(j);
     }
@@ -1060,6 +1076,26 @@ mod tests {
         .unwrap();
         net.set_idiotope(&[Some(2), Some(1), Some(4), Some(1), Some(7)]);
         net
+    }
+
+    /// Eq 6 with a subnormal column mean: the factor σ_j0 / σ_jt overflows, and the old
+    /// `P · factor` made the zero entries `0 · ∞ = NaN`. Column 0's σ_00 is 0.48: the one
+    /// entry 1e-310 over the mean 2e-311 is 5, times 0.48 = 2.4, clamped to 1; zeros stay 0.
+    #[test]
+    fn eq6_with_a_subnormal_mean_stays_finite() {
+        let mut net = example(0.55);
+        for (i, x) in [1e-310, 0.0, 0.0, 0.0, 0.0].into_iter().enumerate() {
+            net.p[(i, 0)] = x;
+        }
+        net.rescale_column(0);
+        let col: Vec<f64> = net.paratope_of(0);
+        assert_eq!(col, [1.0, 0.0, 0.0, 0.0, 0.0]);
+        // eq 8 with a subnormal total: C = Φ N / ΣN = 25 for the one count, 0 elsewhere.
+        net.n.fill(0.0);
+        net.n[(0, 0)] = 1e-310;
+        net.update_concentrations();
+        assert_eq!(net.concentrations()[(0, 0)], 25.0);
+        assert!(net.concentrations().iter().skip(1).all(|&c| c == 0.0));
     }
 
     #[test]
