@@ -20,8 +20,11 @@ pub mod controller;
 pub mod hdc;
 pub mod paper;
 pub mod rl;
+pub mod runs;
 pub mod seeds;
 pub mod trial;
+
+pub mod record;
 
 pub mod link;
 pub mod proto;

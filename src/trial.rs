@@ -18,8 +18,8 @@
 use epuck_sim::{Body, CONTROL_PERIOD, Sim};
 
 use crate::controller::{Controller, run_cycle};
-use crate::daemon::runs::{CycleObservation, Outcome, RunLimits, RunTracker};
 use crate::ga::evaluation::{CameraSpec, sense};
+use crate::runs::{CycleObservation, Outcome, RunLimits, RunTracker};
 
 /// How a trial is bounded.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]

@@ -12,7 +12,7 @@ use epuckd::daemon::notify::Notifier;
 use epuckd::daemon::pilot::AnyPilot;
 use epuckd::daemon::shared_body::SharedBody;
 use epuckd::daemon::sim_arena::SimArena;
-use epuckd::daemon::telemetry::Telemetry;
+
 use epuckd::daemon::{Daemon, LoopSettings, Outcome, RunLimits, RunStarts, SystemKind};
 use tokio::sync::mpsc;
 
@@ -53,7 +53,7 @@ async fn sie_direct_finds_the_target_in_the_pen() {
         sie_pilot(dir.path(), 3),
         DirectIo::new(body),
         RunStarts::Automatic(Box::new(arena)),
-        Telemetry::off(),
+        epuckd::record::Sinks::new(),
         Notifier::disabled(),
         Box::new(std::io::stderr()),
     );

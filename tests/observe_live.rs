@@ -26,10 +26,17 @@ impl Drop for Daemon {
 
 /// Start the daemon on the simulator at 20× real time; the live view's port from its log.
 fn start(dir: &std::path::Path) -> (Daemon, u16) {
+    start_with(dir, 6.0, "20")
+}
+
+/// Start the daemon on the simulator with runs of `max_run_time_s` at `--speed speed`.
+fn start_with(dir: &std::path::Path, max_run_time_s: f64, speed: &str) -> (Daemon, u16) {
     daemon_support::write_seeds(&dir.join("seeds.json"), 7);
     std::fs::write(
         dir.join("epuckd.toml"),
-        "[daemon]\ntransport = \"sim\"\nseeds = \"seeds.json\"\nmax_run_time_s = 6.0\nheartbeat_s = 0\n",
+        format!(
+            "[daemon]\ntransport = \"sim\"\nseeds = \"seeds.json\"\nmax_run_time_s = {max_run_time_s:?}\nheartbeat_s = 0\n"
+        ),
     )
     .unwrap();
     let mut child = Command::new(env!("CARGO_BIN_EXE_epuckd"))
@@ -37,7 +44,7 @@ fn start(dir: &std::path::Path) -> (Daemon, u16) {
             "--config",
             "epuckd.toml",
             "--speed",
-            "20",
+            speed,
             "--runs",
             "200",
             "--foxglove",
@@ -53,8 +60,10 @@ fn start(dir: &std::path::Path) -> (Daemon, u16) {
     let stderr = child.stderr.take().unwrap();
     let daemon = Daemon(child);
     let (tx, rx) = std::sync::mpsc::channel();
+    let (run_tx, run_rx) = std::sync::mpsc::channel::<()>();
     std::thread::spawn(move || {
         let mut tx = Some(tx);
+        let mut run_tx = Some(run_tx);
         for line in BufReader::new(stderr).lines() {
             let Ok(line) = line else { break };
             if let Some(rest) = line.split("foxglove live view on ws://127.0.0.1:").nth(1)
@@ -63,11 +72,19 @@ fn start(dir: &std::path::Path) -> (Daemon, u16) {
                 let port: u16 = rest.split_whitespace().next().unwrap().parse().unwrap();
                 let _ = t.send(port);
             }
+            if line.contains("run 1 starts")
+                && let Some(t) = run_tx.take()
+            {
+                let _ = t.send(());
+            }
         }
     });
     let port = rx
         .recv_timeout(Duration::from_secs(60))
         .expect("the daemon logs the live view's port");
+    run_rx
+        .recv_timeout(Duration::from_secs(60))
+        .expect("the daemon logs that run 1 starts");
     (daemon, port)
 }
 
@@ -148,4 +165,54 @@ async fn a_client_subscribes_to_every_channel_and_receives_on_each() {
         Some(0),
         "capabilities {caps}"
     );
+}
+
+/// A client that connects after the run started still gets that run's `/run/start` when it
+/// subscribes (the server hands the latest one to the new subscriber).
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_late_client_gets_the_current_run_start() {
+    let dir = tempfile::tempdir().unwrap();
+    // One long run at real time: no second /run/start comes while the test waits.
+    let (_daemon, port) = start_with(dir.path(), 3600.0, "1");
+    let mut req = format!("ws://127.0.0.1:{port}/")
+        .into_client_request()
+        .unwrap();
+    req.headers_mut()
+        .insert("Sec-WebSocket-Protocol", "foxglove.sdk.v1".parse().unwrap());
+    let (mut ws, _) = tokio_tungstenite::connect_async(req).await.unwrap();
+    let mut run_start = None;
+    let deadline = tokio::time::Instant::now() + Duration::from_secs(30);
+    loop {
+        let msg = tokio::time::timeout_at(deadline, ws.next())
+            .await
+            .expect("a /run/start message within 30 s of subscribing")
+            .expect("the server closed the connection")
+            .unwrap();
+        match msg {
+            Message::Text(text) => {
+                let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+                if v["op"] == "advertise" {
+                    for ch in v["channels"].as_array().unwrap() {
+                        if ch["topic"] == "/run/start" {
+                            let id = ch["id"].as_u64().unwrap();
+                            run_start = Some(id);
+                            let sub = serde_json::json!({"op": "subscribe",
+                                "subscriptions": [{"id": id, "channelId": id}]});
+                            ws.send(Message::Text(sub.to_string().into()))
+                                .await
+                                .unwrap();
+                        }
+                    }
+                }
+            }
+            Message::Binary(b) if b.first() == Some(&1) && b.len() >= 13 => {
+                let sub = u32::from_le_bytes(b[1..5].try_into().unwrap());
+                assert_eq!(Some(u64::from(sub)), run_start);
+                let v: serde_json::Value = serde_json::from_slice(&b[13..]).unwrap();
+                assert_eq!(v["run"], 1, "{v}");
+                return;
+            }
+            _ => {}
+        }
+    }
 }

@@ -101,7 +101,7 @@ fn header_fields_and_run_numbers_continue_after_a_restart() {
     assert_eq!(l[0]["kind"], "session", "the header is the first line");
     for s in &sessions {
         expect_keys(s, &session_fields);
-        assert_eq!(s["schema"], epuckd::daemon::telemetry::TELEMETRY_SCHEMA);
+        assert_eq!(s["schema"], epuckd::observe::telemetry::TELEMETRY_SCHEMA);
         assert_eq!(s["robot"], "epuck1");
         assert_eq!(s["link"], "sim:pen");
         assert_eq!(s["system"], "sie");

@@ -17,11 +17,11 @@ use tokio::time::{Instant, MissedTickBehavior};
 use super::config::{MissedTick, SystemKind};
 use super::io::{LinkFault, Pilot, RobotIo};
 use super::notify::Notifier;
-use super::runs::{CycleObservation, Outcome, RunLimits, RunSummary, RunTracker, Totals};
 use super::state::{self, LearnedState, StateError};
-use super::telemetry::Telemetry;
 use crate::frame::{SensorRequest, WheelCommand};
-use crate::observe::{CycleRecord, ExchangeTimings, Heartbeat, Observer, SessionClock};
+use crate::observe::SessionClock;
+use crate::record::{CycleRecord, ExchangeTimings, RunEnd, RunStart, Sinks};
+use crate::runs::{CycleObservation, Outcome, RunLimits, RunSummary, RunTracker, Totals};
 
 /// Requests to the running loop, from signals (or from tests).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -310,26 +310,25 @@ pub struct Daemon<P, R> {
     pilot: P,
     io: R,
     starts: RunStarts,
-    telemetry: Telemetry,
+    sinks: Sinks,
     notifier: Notifier,
     out: Box<dyn Write + Send>,
     next_run: u32,
     totals: Totals,
     report: Report,
-    telemetry_failed: bool,
-    observer: Option<Observer>,
-    heartbeat: Heartbeat,
     clock: SessionClock,
 }
 
 impl<P: Pilot, R: RobotIo> Daemon<P, R> {
-    /// A daemon over an open link. `out` receives the run summary lines and the total.
+    /// A daemon over an open link, feeding its records to `sinks` (telemetry, recording,
+    /// live view, heartbeat, ROS 2: whatever the composition root built). `out` receives the
+    /// run summary lines and the total.
     pub fn new(
         settings: LoopSettings,
         pilot: P,
         io: R,
         starts: RunStarts,
-        telemetry: Telemetry,
+        sinks: Sinks,
         notifier: Notifier,
         out: Box<dyn Write + Send>,
     ) -> Self {
@@ -338,26 +337,19 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
             pilot,
             io,
             starts,
-            telemetry,
+            sinks,
             notifier,
             out,
             next_run: 1,
             totals: Totals::default(),
             report: Report::default(),
-            telemetry_failed: false,
-            observer: None,
-            heartbeat: Heartbeat::new(None),
             clock: SessionClock::start(),
         }
     }
 
-    /// Add the observers: an MCAP recording / Foxglove live view and the heartbeat line.
-    pub fn with_observers(mut self, observer: Option<Observer>, heartbeat: Heartbeat) -> Self {
-        if let Some(o) = &observer {
-            self.clock = *o.clock();
-        }
-        self.observer = observer;
-        self.heartbeat = heartbeat;
+    /// Stamp the records with `clock` (the one the sinks were started with).
+    pub fn with_clock(mut self, clock: SessionClock) -> Self {
+        self.clock = clock;
         self
     }
 
@@ -417,16 +409,6 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
         }
     }
 
-    fn telemetry_error(&mut self, e: std::io::Error) {
-        if !self.telemetry_failed {
-            self.telemetry_failed = true;
-            tracing::error!(
-                "telemetry {}: {e} (further telemetry errors are not logged)",
-                self.telemetry.path().display()
-            );
-        }
-    }
-
     /// One control cycle (the control cycle of [`crate::controller`]). `Some(outcome)` when the run ends.
     async fn cycle(
         &mut self,
@@ -468,8 +450,7 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
         Ok(outcome)
     }
 
-    /// Hand one finished cycle to every observer: telemetry, recording / live view,
-    /// heartbeat. The one place the loop feeds them.
+    /// Hand one finished cycle to every sink: the one place the loop makes the record.
     fn publish(
         &mut self,
         tracker: &RunTracker,
@@ -479,14 +460,17 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
         step: &super::io::PilotStep,
         timings: ExchangeTimings,
     ) {
-        let watching = self.telemetry.is_on() || self.observer.is_some();
+        if self.sinks.is_empty() {
+            return;
+        }
         let pose = match &self.starts {
-            RunStarts::Automatic(arena) if watching => arena.pose(),
+            RunStarts::Automatic(arena) if self.sinks.wants_pose() => arena.pose(),
             _ => None,
         };
-        let matrices = match &self.observer {
-            Some(o) if o.wants_matrices() => self.pilot.matrices(),
-            _ => None,
+        let matrices = if self.sinks.wants_matrices() {
+            self.pilot.matrices()
+        } else {
+            None
         };
         let rec = CycleRecord {
             run: tracker.run(),
@@ -500,17 +484,7 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
             timings,
             pose: pose.as_ref(),
         };
-        if self.telemetry.is_on()
-            && let Err(e) = self.telemetry.cycle(&rec)
-        {
-            self.telemetry_error(e);
-        }
-        if let Some(o) = self.observer.as_mut() {
-            o.cycle(&rec);
-        }
-        if let Some(line) = self.heartbeat.observe(&rec) {
-            tracing::info!("{line}");
-        }
+        self.sinks.cycle(&rec);
     }
 
     /// Reconnect with exponential backoff until the link is back, petting the watchdog and
@@ -632,18 +606,14 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
         }
         self.say(&summary.to_string());
         let pose = match &self.starts {
-            RunStarts::Automatic(arena) if self.telemetry.is_on() => arena.pose(),
+            RunStarts::Automatic(arena) if self.sinks.wants_pose() => arena.pose(),
             _ => None,
         };
-        if let Err(e) = self
-            .telemetry
-            .run(&summary, self.clock.now_ns(), pose.map(|p| p.robot))
-        {
-            self.telemetry_error(e);
-        }
-        if let Some(o) = self.observer.as_mut() {
-            o.run_end(&summary);
-        }
+        self.sinks.run_end(&RunEnd {
+            summary: &summary,
+            stamp_ns: self.clock.now_ns(),
+            robot: pose.map(|p| p.robot),
+        });
         self.totals.add(&summary);
         if outcome != Outcome::Interrupted {
             self.next_run = tracker.run() + 1;
@@ -661,12 +631,16 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
             arena.begin_run();
         }
         tracing::info!("run {} starts", self.next_run);
-        if let Some(o) = self.observer.as_mut() {
+        if !self.sinks.is_empty() {
             let statics = match &self.starts {
                 RunStarts::Automatic(arena) => arena.statics(),
                 RunStarts::Manual { .. } => None,
             };
-            o.run_start(self.next_run, statics);
+            self.sinks.run_start(&RunStart {
+                run: self.next_run,
+                stamp_ns: self.clock.now_ns(),
+                statics: statics.as_deref(),
+            });
         }
         (
             RunTracker::new(self.settings.limits, self.next_run),
@@ -886,14 +860,8 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
             tracing::warn!("final stop: {e}");
         }
         let saved = self.save_state();
-        if let Err(e) = self.telemetry.flush() {
-            self.telemetry_error(e);
-        }
-        if let Some(o) = self.observer.take()
-            && let Err(e) = o.close().await
-        {
-            tracing::error!("{e}");
-        }
+        self.sinks.flush();
+        std::mem::take(&mut self.sinks).close().await;
         let total = self.totals.to_string();
         self.say(&total);
         if let Some(e) = ended {
@@ -1076,7 +1044,7 @@ mod tests {
             p,
             r,
             starts,
-            Telemetry::off(),
+            crate::record::Sinks::new(),
             Notifier::disabled(),
             Box::new(std::io::sink()),
         )

@@ -3,6 +3,7 @@
 //! the link `Session` and the learning core's controllers.
 
 use crate::frame::{SensorFrame, SensorRequest, WheelCommand};
+pub use crate::record::PilotStep;
 
 /// A link fault, as the loop sees it.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -62,34 +63,6 @@ pub trait RobotIo {
     async fn reconnect(&mut self) -> Result<(), LinkFault>;
     /// Send a final (terminated) stop command and close the link.
     async fn close(&mut self) -> Result<(), LinkFault>;
-}
-
-/// One controller step as the loop records it.
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct PilotStep {
-    /// The wheel command to send now.
-    pub command: WheelCommand,
-    /// The stop test fired (§6.4): the target is found and the run is over.
-    pub found: bool,
-    /// The presenting antigen (Table 1 / 11).
-    pub antigen: Option<u8>,
-    /// Set index of the first-stage winner α (§5.2).
-    pub alpha: Option<u8>,
-    /// Set index of the third-stage winner β (§5.2).
-    pub beta: Option<u8>,
-    /// RL score awarded this step (§5.3), when there is one.
-    pub score: Option<f64>,
-    /// P_{i,m} of the presenting antigen m for every set i.
-    pub p: Vec<f64>,
-    /// C_{i,m} of the presenting antigen m for every set i.
-    pub concentration: Vec<f64>,
-}
-
-impl PilotStep {
-    /// α ≠ β: an idiotypic difference (§6.4).
-    pub fn idiotypic_difference(&self) -> bool {
-        matches!((self.alpha, self.beta), (Some(a), Some(b)) if a != b)
-    }
 }
 
 /// The controller end of the loop (the control cycle of [`crate::controller`]: plan → sense → wants_camera →

@@ -21,17 +21,18 @@ use super::io::LinkFault;
 use super::io::Pilot;
 use super::notify::Notifier;
 use super::pilot::{AnyPilot, PilotError};
-use super::runs::RunLimits;
 use super::session_io::SessionIo;
 use super::shared_body::SharedBody;
 use super::signals;
 use super::sim_arena::SimArena;
-use super::state::{self, StateError};
-use super::telemetry::{Rotation, Telemetry, last_run};
+use super::state::{self, LearnedState, StateError};
+use crate::observe::telemetry::{Rotation, Telemetry, last_run};
 use crate::observe::{
     Heartbeat, ObserveError, ObserveOptions, Observer, SessionClock, SessionHeader,
     TELEMETRY_SCHEMA, digest, rfc3339,
 };
+use crate::record::Sinks;
+use crate::runs::RunLimits;
 
 /// A hook that wraps the virtual robot's end of each new loopback stream (tests: fault
 /// injection, recording the bytes the robot receives).
@@ -191,8 +192,19 @@ pub fn loop_settings(
     }
 }
 
+/// What the checked `[daemon]` section says about where the robot is and how fast to run.
+struct Target {
+    endpoint: Endpoint,
+    model: RobotModel,
+    pace: Pace,
+    /// Simulated-time factor (1 at real time and under `--fast`, whose clock is paused).
+    speed: f64,
+}
+
 /// Build everything from `config` (its `[daemon]` section already layered with the command
-/// line) and run until the runs are done or `control` says stop.
+/// line) and run until the runs are done or `control` says stop. This is the composition
+/// root: every part of the daemon (controller, learned state, link, sinks, loop) is made
+/// here, once, from the configuration.
 ///
 /// Every input is checked before the robot is touched. `--fast` needs the caller's runtime
 /// to run on tokio's paused clock.
@@ -202,202 +214,47 @@ pub async fn run(
     opts: LaunchOptions,
 ) -> Result<Finished, LaunchError> {
     let d = &config.daemon;
-    d.validate()?;
-    let endpoint = d.endpoint()?;
-    let model = d.robot_model(&endpoint);
-    let pace = d.pace()?;
-    let speed = match pace {
-        Pace::Speed(x) => x,
-        Pace::Fast => 1.0,
-    };
-    if let Some(p) = &d.state {
-        crate::atomic::check_writable(p).map_err(|source| LaunchError::NotWritable {
-            path: p.clone(),
-            source,
-        })?;
-    }
-    // Permanent endpoint problems are reported now, not retried (exit status 1).
-    match &endpoint {
-        Endpoint::Serial(path) => {
-            crate::link::serial::check_device(path).map_err(LaunchError::Link)?;
-        }
-        Endpoint::Tcp(addr) => {
-            let t = Duration::from_millis(opts.link.connect_timeout_ms);
-            match tokio::time::timeout(t, tokio::net::lookup_host(addr.as_str())).await {
-                Ok(Ok(mut a)) => {
-                    if a.next().is_none() {
-                        return Err(LaunchError::Link(format!("{addr}: no address")));
-                    }
-                }
-                Ok(Err(e)) => {
-                    return Err(LaunchError::Link(format!("{addr}: cannot resolve: {e}")));
-                }
-                Err(_) => {
-                    return Err(LaunchError::Link(format!(
-                        "{addr}: cannot resolve within {t:?}"
-                    )));
-                }
-            }
-        }
-        Endpoint::Sim => {}
-    }
-    let pilot = AnyPilot::build(config, d.system, &d.seeds, d.seed)?;
-    let resumed = match &d.state {
-        Some(p) => state::load(p, d.system)?,
-        None => None,
-    };
+    let target = check_inputs(config, &opts.link).await?;
+    let (pilot, resumed) = build_pilot(config)?;
     let runs_completed = resumed.as_ref().map_or(0, |s| s.runs_completed);
-    // Check that the state fits the controller before the robot is touched.
-    if let (Some(st), Some(path)) = (&resumed, &d.state) {
-        let mut probe = pilot.clone();
-        probe
-            .restore(st.controller.clone())
-            .map_err(|message| LaunchError::Resume {
-                path: path.clone(),
-                message,
-            })?;
-    }
-    let mut telemetry = match &d.telemetry {
-        Some(p) => {
-            Telemetry::open_rotating(p, Rotation::from_mb(d.telemetry_max_mb, d.telemetry_keep))
-                .map_err(|source| LaunchError::Telemetry {
-                    path: p.clone(),
-                    source,
-                })?
-        }
-        None => Telemetry::off(),
-    };
-    if opts.reopen_on_sighup && telemetry.is_on() {
-        signals::reopen_on_sighup(telemetry.reopen_flag()).map_err(|source| {
-            LaunchError::Telemetry {
-                path: telemetry.path().to_owned(),
-                source,
-            }
-        })?;
-    }
+    let telemetry = open_telemetry(config, opts.reopen_on_sighup)?;
     // Run numbers continue across restarts: after the state file's, and after the last run
     // in the telemetry file (even without a state file).
     let first_run = runs_completed.max(d.telemetry.as_deref().and_then(last_run).unwrap_or(0)) + 1;
-    let settings = loop_settings(config, pace, opts.record_timing, opts.wheel_origin);
-    let mut link = opts.link.clone();
-    link.reconnect_initial_ms = d.reconnect_backoff_min_ms;
-    link.reconnect_max_ms = d.reconnect_backoff_max_ms;
-    // A few attempts inside the session; the loop's own backoff (which also honours
-    // SIGTERM and pets the watchdog) takes over after that.
-    link.reconnect_attempts = 3;
+    let settings = loop_settings(config, target.pace, opts.record_timing, opts.wheel_origin);
+    let link = link_config(config, &opts.link);
     let notifier = opts.notifier;
     // Ready once the input is known good: waiting for a robot that is switched off is part
     // of the service's normal life (the watchdog is petted meanwhile).
-    notifier.ready(&format!("connecting to {endpoint}"));
-
-    let (io, starts) = match &endpoint {
-        Endpoint::Sim => {
-            let world = World::load(&d.world).map_err(|e| LaunchError::World {
-                name: d.world.clone(),
-                message: e.to_string(),
-            })?;
-            // The simulated robot clamps its wheels at the model's firmware limit, as
-            // `virtual-robot` and `check` do.
-            let sim_cfg = epuck_sim::SimConfig {
-                speed_limit: model.speed_limit(),
-                ..config.sim
-            };
-            let body = SharedBody::new(Sim::with_config(&world, d.seed, sim_cfg), speed);
-            let arena = SimArena::new(body.clone(), first_run - 1);
-            let robot = virtual_robot::shared(VirtualRobot::new(
-                body,
-                model,
-                Protocol::Sercom,
-                Options::default(),
-            ));
-            let connector = match opts.sim_wrap {
-                Some(wrap) => virtual_robot::loopback(robot, wrap),
-                None => virtual_robot::loopback(robot, |s| s),
-            };
-            let session = Session::open(connector, model, Protocol::Sercom, &link)
-                .await
-                .map_err(|e| LaunchError::Link(e.to_string()))?;
-            (
-                SessionIo::new(session),
-                RunStarts::Automatic(Box::new(arena)),
-            )
-        }
-        Endpoint::Serial(path) => {
-            let open = || {
-                open_session(
-                    Transport::serial(path.clone()),
-                    model,
-                    Protocol::Sercom,
-                    &link,
-                )
-            };
-            let Some(io) = engine::connect(open, &settings, control, &notifier).await? else {
-                return Ok(Finished {
-                    report: None,
-                    pilot,
-                });
-            };
-            (io, manual(d.out_of_view_next_run_s))
-        }
-        Endpoint::Tcp(addr) => {
-            let open = || open_session(Transport::tcp(addr.clone()), model, Protocol::Wifi, &link);
-            let Some(io) = engine::connect(open, &settings, control, &notifier).await? else {
-                return Ok(Finished {
-                    report: None,
-                    pilot,
-                });
-            };
-            (io, manual(d.out_of_view_next_run_s))
-        }
+    notifier.ready(&format!("connecting to {}", target.endpoint));
+    let robot = connect_robot(
+        config,
+        &target,
+        &link,
+        &settings,
+        control,
+        &notifier,
+        opts.sim_wrap,
+        first_run,
+    )
+    .await?;
+    let Some((io, starts)) = robot else {
+        return Ok(Finished {
+            report: None,
+            pilot,
+        });
     };
-    if let Some(s) = io.session() {
-        let model = match s.model() {
-            RobotModel::Epuck1 => "e-puck1",
-            RobotModel::Epuck2 => "e-puck2",
-        };
-        tracing::info!(
-            "robot answered on {endpoint} ({model}, {}): {}",
-            s.protocol(),
-            s.firmware().unwrap_or("no firmware string")
-        );
-    }
-    let deviations = crate::paper::deviations(config);
-    if !deviations.is_empty() {
-        let list: Vec<String> = deviations.iter().map(ToString::to_string).collect();
-        tracing::info!(
-            "constants that deviate from the paper's text: {}",
-            list.join("; ")
-        );
-    }
-
+    log_start(config, &target, &io);
     let header = session_header(
         config,
-        &endpoint,
-        model,
+        &target.endpoint,
+        target.model,
         io.session().and_then(|s| s.firmware()).map(str::to_owned),
         first_run,
     );
-    if let Err(source) = telemetry.session(&header) {
-        return Err(LaunchError::Telemetry {
-            path: telemetry.path().to_owned(),
-            source,
-        });
-    }
-    let observe = ObserveOptions {
-        record: d.record.clone(),
-        foxglove: d.foxglove_addr()?,
-        session: serde_json::to_value(&header).unwrap_or_default(),
-        matrices: pilot.matrices().is_some(),
-        sim_world: (endpoint == Endpoint::Sim).then(|| d.world.clone()),
-    };
-    let observer = Observer::start(observe).await?;
-    // The heartbeat is for a person watching a live robot: under --fast (virtual time, runs of
-    // thousands of seconds in a blink) it would only flood the log.
-    let heartbeat = Heartbeat::new(
-        (!matches!(pace, Pace::Fast)).then(|| Duration::from_secs_f64(d.heartbeat_s)),
-    );
-    let mut daemon = Daemon::new(settings, pilot, io, starts, telemetry, notifier, opts.out)
-        .with_observers(observer, heartbeat);
+    let (sinks, clock) = build_sinks(config, &target, &header, telemetry, &pilot).await?;
+    let mut daemon =
+        Daemon::new(settings, pilot, io, starts, sinks, notifier, opts.out).with_clock(clock);
     if let Some(st) = resumed {
         let path = d.state.clone().unwrap_or_default();
         let done = st.runs_completed;
@@ -416,6 +273,254 @@ pub async fn run(
         report: Some(report),
         pilot: daemon.into_pilot(),
     })
+}
+
+/// Check the `[daemon]` section and the endpoint before anything is built: permanent
+/// problems (a bad value, a state file that cannot be written, a missing device, an
+/// unresolvable host) are reported now, not retried (exit status 1).
+async fn check_inputs(config: &Config, link: &LinkConfig) -> Result<Target, LaunchError> {
+    let d = &config.daemon;
+    d.validate()?;
+    let endpoint = d.endpoint()?;
+    let model = d.robot_model(&endpoint);
+    let pace = d.pace()?;
+    let speed = match pace {
+        Pace::Speed(x) => x,
+        Pace::Fast => 1.0,
+    };
+    if let Some(p) = &d.state {
+        crate::atomic::check_writable(p).map_err(|source| LaunchError::NotWritable {
+            path: p.clone(),
+            source,
+        })?;
+    }
+    match &endpoint {
+        Endpoint::Serial(path) => {
+            crate::link::serial::check_device(path).map_err(LaunchError::Link)?;
+        }
+        Endpoint::Tcp(addr) => {
+            resolve(addr, Duration::from_millis(link.connect_timeout_ms)).await?
+        }
+        Endpoint::Sim => {}
+    }
+    Ok(Target {
+        endpoint,
+        model,
+        pace,
+        speed,
+    })
+}
+
+/// `addr` resolves to at least one address within `t`.
+async fn resolve(addr: &str, t: Duration) -> Result<(), LaunchError> {
+    match tokio::time::timeout(t, tokio::net::lookup_host(addr)).await {
+        Ok(Ok(mut a)) => match a.next() {
+            Some(_) => Ok(()),
+            None => Err(LaunchError::Link(format!("{addr}: no address"))),
+        },
+        Ok(Err(e)) => Err(LaunchError::Link(format!("{addr}: cannot resolve: {e}"))),
+        Err(_) => Err(LaunchError::Link(format!(
+            "{addr}: cannot resolve within {t:?}"
+        ))),
+    }
+}
+
+/// The controller and the learned state it continues from, checked against each other
+/// before the robot is touched.
+fn build_pilot(config: &Config) -> Result<(AnyPilot, Option<LearnedState>), LaunchError> {
+    let d = &config.daemon;
+    let pilot = AnyPilot::build(config, d.system, &d.seeds, d.seed)?;
+    let resumed = match &d.state {
+        Some(p) => state::load(p, d.system)?,
+        None => None,
+    };
+    if let (Some(st), Some(path)) = (&resumed, &d.state) {
+        let mut probe = pilot.clone();
+        probe
+            .restore(st.controller.clone())
+            .map_err(|message| LaunchError::Resume {
+                path: path.clone(),
+                message,
+            })?;
+    }
+    Ok((pilot, resumed))
+}
+
+/// The telemetry file (rotating), reopened on SIGHUP when asked; `None` without
+/// `--telemetry`.
+fn open_telemetry(config: &Config, sighup: bool) -> Result<Option<Telemetry>, LaunchError> {
+    let d = &config.daemon;
+    let Some(p) = &d.telemetry else {
+        return Ok(None);
+    };
+    let fail = |source| LaunchError::Telemetry {
+        path: p.clone(),
+        source,
+    };
+    let telemetry =
+        Telemetry::open_rotating(p, Rotation::from_mb(d.telemetry_max_mb, d.telemetry_keep))
+            .map_err(fail)?;
+    if sighup {
+        signals::reopen_on_sighup(telemetry.reopen_flag()).map_err(fail)?;
+    }
+    Ok(Some(telemetry))
+}
+
+/// The session's link knobs: the caller's, with the reconnect backoff of `[daemon]`.
+fn link_config(config: &Config, base: &LinkConfig) -> LinkConfig {
+    let d = &config.daemon;
+    let mut link = base.clone();
+    link.reconnect_initial_ms = d.reconnect_backoff_min_ms;
+    link.reconnect_max_ms = d.reconnect_backoff_max_ms;
+    // A few attempts inside the session; the loop's own backoff (which also honours
+    // SIGTERM and pets the watchdog) takes over after that.
+    link.reconnect_attempts = 3;
+    link
+}
+
+/// Open the robot link: the virtual robot on the simulator over an in-process loopback, or
+/// a serial / TCP session (retried with backoff until the robot answers or `control` says
+/// stop: `None`).
+#[allow(clippy::too_many_arguments)]
+async fn connect_robot(
+    config: &Config,
+    target: &Target,
+    link: &LinkConfig,
+    settings: &LoopSettings,
+    control: &mut mpsc::UnboundedReceiver<Control>,
+    notifier: &Notifier,
+    sim_wrap: Option<StreamWrap>,
+    first_run: u32,
+) -> Result<Option<(SessionIo, RunStarts)>, LaunchError> {
+    let d = &config.daemon;
+    let model = target.model;
+    let io = match &target.endpoint {
+        Endpoint::Sim => {
+            return sim_robot(config, target, link, sim_wrap, first_run)
+                .await
+                .map(Some);
+        }
+        Endpoint::Serial(path) => {
+            let open = || {
+                open_session(
+                    Transport::serial(path.clone()),
+                    model,
+                    Protocol::Sercom,
+                    link,
+                )
+            };
+            engine::connect(open, settings, control, notifier).await?
+        }
+        Endpoint::Tcp(addr) => {
+            let open = || open_session(Transport::tcp(addr.clone()), model, Protocol::Wifi, link);
+            engine::connect(open, settings, control, notifier).await?
+        }
+    };
+    Ok(io.map(|io| (io, manual(d.out_of_view_next_run_s))))
+}
+
+/// The simulator: the world, the virtual robot on it (clamping its wheels at the model's
+/// firmware limit, as `virtual-robot` and `check` do) and a session over a loopback.
+async fn sim_robot(
+    config: &Config,
+    target: &Target,
+    link: &LinkConfig,
+    sim_wrap: Option<StreamWrap>,
+    first_run: u32,
+) -> Result<(SessionIo, RunStarts), LaunchError> {
+    let d = &config.daemon;
+    let world = World::load(&d.world).map_err(|e| LaunchError::World {
+        name: d.world.clone(),
+        message: e.to_string(),
+    })?;
+    let sim_cfg = epuck_sim::SimConfig {
+        speed_limit: target.model.speed_limit(),
+        ..config.sim
+    };
+    let body = SharedBody::new(Sim::with_config(&world, d.seed, sim_cfg), target.speed);
+    let arena = SimArena::new(body.clone(), first_run - 1);
+    let robot = virtual_robot::shared(VirtualRobot::new(
+        body,
+        target.model,
+        Protocol::Sercom,
+        Options::default(),
+    ));
+    let connector = match sim_wrap {
+        Some(wrap) => virtual_robot::loopback(robot, wrap),
+        None => virtual_robot::loopback(robot, |s| s),
+    };
+    let session = Session::open(connector, target.model, Protocol::Sercom, link)
+        .await
+        .map_err(|e| LaunchError::Link(e.to_string()))?;
+    Ok((
+        SessionIo::new(session),
+        RunStarts::Automatic(Box::new(arena)),
+    ))
+}
+
+/// The start-up log: who answered, and the constants that deviate from the paper.
+fn log_start(config: &Config, target: &Target, io: &SessionIo) {
+    if let Some(s) = io.session() {
+        let model = match s.model() {
+            RobotModel::Epuck1 => "e-puck1",
+            RobotModel::Epuck2 => "e-puck2",
+        };
+        tracing::info!(
+            "robot answered on {} ({model}, {}): {}",
+            target.endpoint,
+            s.protocol(),
+            s.firmware().unwrap_or("no firmware string")
+        );
+    }
+    let deviations = crate::paper::deviations(config);
+    if !deviations.is_empty() {
+        let list: Vec<String> = deviations.iter().map(ToString::to_string).collect();
+        tracing::info!(
+            "constants that deviate from the paper's text: {}",
+            list.join("; ")
+        );
+    }
+}
+
+/// Every sink of the session, in the order they receive a record: the telemetry file (its
+/// session header written now), the MCAP recording / Foxglove live view, the heartbeat. The
+/// clock that stamps the records is the recording's when there is one.
+async fn build_sinks(
+    config: &Config,
+    target: &Target,
+    header: &SessionHeader,
+    telemetry: Option<Telemetry>,
+    pilot: &AnyPilot,
+) -> Result<(Sinks, SessionClock), LaunchError> {
+    let d = &config.daemon;
+    let mut sinks = Sinks::new();
+    if let Some(mut t) = telemetry {
+        t.session(header).map_err(|source| LaunchError::Telemetry {
+            path: t.path().to_owned(),
+            source,
+        })?;
+        sinks.push(Box::new(t));
+    }
+    let observe = ObserveOptions {
+        record: d.record.clone(),
+        foxglove: d.foxglove_addr()?,
+        session: serde_json::to_value(header).unwrap_or_default(),
+        matrices: pilot.matrices().is_some(),
+        sim_world: (target.endpoint == Endpoint::Sim).then(|| d.world.clone()),
+    };
+    let mut clock = SessionClock::start();
+    if let Some(o) = Observer::start(observe).await? {
+        clock = *o.clock();
+        sinks.push(Box::new(o));
+    }
+    // The heartbeat is for a person watching a live robot: under --fast (virtual time, runs of
+    // thousands of seconds in a blink) it would only flood the log.
+    if !matches!(target.pace, Pace::Fast) && d.heartbeat_s > 0.0 {
+        sinks.push(Box::new(Heartbeat::new(Some(Duration::from_secs_f64(
+            d.heartbeat_s,
+        )))));
+    }
+    Ok((sinks, clock))
 }
 
 /// The session header: robot, link, firmware banner, controller, digests of the seeds file

@@ -3,8 +3,6 @@
 //! * [`config`] — the `[daemon]` section and the layering of the command line over the file;
 //! * [`engine`] — the loop itself, generic over the robot link ([`io::RobotIo`]) and the
 //!   controller ([`io::Pilot`]); runs, reconnection, shutdown;
-//! * [`runs`] — run bookkeeping: T, C, q (eq 14), outcome, idiotypic difference rate;
-//! * [`telemetry`] — one JSON line per cycle;
 //! * [`state`] — the learned-state file (atomic save, load at start);
 //! * [`signals`] — SIGTERM/SIGINT/SIGUSR1;
 //! * [`notify`] — systemd READY/WATCHDOG/STATUS.
@@ -15,17 +13,15 @@ pub mod io;
 pub mod launch;
 pub mod notify;
 pub mod pilot;
-pub mod runs;
 pub mod session_io;
 pub mod shared_body;
 pub mod signals;
 pub mod sim_arena;
 pub mod state;
-pub mod telemetry;
 
+pub use crate::runs::{Outcome, RunLimits, RunSummary, Totals};
 pub use config::{DaemonConfig, Endpoint, Pace, SystemKind, TransportKind};
 pub use engine::{
     Arena, Control, CycleTiming, Daemon, DaemonError, LoopSettings, Report, RunStarts,
 };
 pub use io::{LinkFault, Pilot, PilotStep, RobotIo};
-pub use runs::{Outcome, RunLimits, RunSummary, Totals};

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use super::config::SystemKind;
-use super::runs::Totals;
+use crate::runs::Totals;
 
 /// The `format` tag of a state file.
 pub const STATE_FORMAT: &str = "epuckd-state";

@@ -32,6 +32,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use ::foxglove::messages::{FrameTransform, RawImage, SceneUpdate, Timestamp};
+use ::foxglove::websocket::{ChannelView, Client, ServerListener};
 use ::foxglove::{
     Channel, Context, McapWriteOptions, McapWriterHandle, PartialMetadata, RawChannel, Schema,
     WebSocketServerHandle,
@@ -39,10 +40,12 @@ use ::foxglove::{
 use epuck_sim::sim::Static;
 use serde::Serialize;
 use serde_json::json;
+use std::sync::Mutex;
 
 use super::scene::{self, ArenaPose};
 use super::{CycleRecord, Matrices, SessionClock};
-use crate::daemon::runs::RunSummary;
+use crate::record::{Closing, RunEnd, RunStart, Sink, SinkError};
+use crate::runs::RunSummary;
 
 /// How often (in cycles) the world, the trail and the session header are re-sent, so a
 /// Foxglove client that connects mid-run sees them within about 5 s (26 × 192 ms), and doors
@@ -133,6 +136,32 @@ pub struct Observer {
     statics: Vec<Static>,
     trail: Vec<[f64; 2]>,
     buf: Vec<u8>,
+    latest_run_start: Arc<LatestRunStart>,
+}
+
+/// The current run's `/run/start` message, for live-view clients that subscribe after it was
+/// sent: the server hands it to the new subscriber alone, so the recording keeps one
+/// `/run/start` per run.
+#[derive(Default)]
+struct LatestRunStart {
+    slot: Mutex<Option<SentMessage>>,
+}
+
+/// A message as it was logged: its channel, bytes and log time (ns).
+type SentMessage = (Arc<RawChannel>, Vec<u8>, u64);
+
+impl ServerListener for LatestRunStart {
+    fn on_subscribe(&self, client: Client, channel: ChannelView) {
+        if channel.topic() != "/run/start" {
+            return;
+        }
+        let Ok(slot) = self.slot.lock() else {
+            return;
+        };
+        if let Some((ch, msg, ns)) = slot.as_ref() {
+            ch.log_with_meta_to_sink(msg, meta(*ns), client.sink_id());
+        }
+    }
 }
 
 impl std::fmt::Debug for Observer {
@@ -349,6 +378,7 @@ impl Observer {
             return Ok(None);
         }
         let ctx = Context::new();
+        let latest_run_start = Arc::new(LatestRunStart::default());
         let recording = match &opts.record {
             Some(path) => Some(open_recording(&ctx, path, &opts.session)?),
             None => None,
@@ -363,6 +393,7 @@ impl Observer {
                 let handle = ctx
                     .websocket_server()
                     .name("epuckd")
+                    .listener(latest_run_start.clone())
                     .bind(addr.ip().to_string(), addr.port())
                     .start()
                     .await
@@ -391,6 +422,7 @@ impl Observer {
             statics: Vec::new(),
             trail: Vec::new(),
             buf: Vec::with_capacity(2048),
+            latest_run_start,
         };
         let now = obs.clock.now_ns();
         obs.ch.session.log_with_meta(&obs.session, meta(now));
@@ -421,6 +453,9 @@ impl Observer {
             &json!({"run": run, "time": super::rfc3339(ns)}),
             ns,
         );
+        if let Ok(mut slot) = self.latest_run_start.slot.lock() {
+            *slot = Some((self.ch.run_start.clone(), self.buf.clone(), ns));
+        }
         self.trail.clear();
         if let Some(s) = statics {
             self.statics = s;
@@ -583,6 +618,38 @@ impl Observer {
         tracing::info!("recording {} written", r.path.display());
         drop(self.ctx);
         Ok(())
+    }
+}
+
+/// The recording and the live view as one sink of the loop.
+impl Sink for Observer {
+    fn name(&self) -> String {
+        match (&self.recording, self.port()) {
+            (Some(r), Some(p)) => format!("recording {} and live view :{p}", r.path.display()),
+            (Some(r), None) => format!("recording {}", r.path.display()),
+            (None, p) => format!("live view :{}", p.unwrap_or(0)),
+        }
+    }
+    fn wants_matrices(&self) -> bool {
+        Observer::wants_matrices(self)
+    }
+    fn wants_pose(&self) -> bool {
+        self.ch.sim.is_some()
+    }
+    fn run_start(&mut self, start: &RunStart<'_>) -> Result<(), SinkError> {
+        Observer::run_start(self, start.run, start.statics.map(<[Static]>::to_vec));
+        Ok(())
+    }
+    fn cycle(&mut self, rec: &CycleRecord<'_>) -> Result<(), SinkError> {
+        Observer::cycle(self, rec);
+        Ok(())
+    }
+    fn run_end(&mut self, end: &RunEnd<'_>) -> Result<(), SinkError> {
+        Observer::run_end(self, end.summary);
+        Ok(())
+    }
+    fn close(self: Box<Self>) -> Closing {
+        Box::pin(async move { Observer::close(*self).await.map_err(Into::into) })
     }
 }
 

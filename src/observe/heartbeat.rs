@@ -115,6 +115,19 @@ impl Heartbeat {
     }
 }
 
+/// The heartbeat as a sink: its line goes to the log at INFO.
+impl crate::record::Sink for Heartbeat {
+    fn name(&self) -> String {
+        "heartbeat".into()
+    }
+    fn cycle(&mut self, rec: &CycleRecord<'_>) -> Result<(), crate::record::SinkError> {
+        if let Some(line) = self.observe(rec) {
+            tracing::info!("{line}");
+        }
+        Ok(())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

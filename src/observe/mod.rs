@@ -13,82 +13,16 @@
 pub mod foxglove;
 pub mod heartbeat;
 pub mod scene;
+pub mod telemetry;
 
-use std::time::{Duration, SystemTime, UNIX_EPOCH};
+use std::time::{SystemTime, UNIX_EPOCH};
 
 use serde::Serialize;
 
-use crate::daemon::io::PilotStep;
-use crate::frame::SensorFrame;
+pub use crate::record::{ArenaPose, CycleRecord, ExchangeTimings, Matrices, Planar};
 
 pub use self::foxglove::{ObserveError, ObserveOptions, Observer};
 pub use heartbeat::Heartbeat;
-pub use scene::{ArenaPose, Planar};
-
-/// The AIS's full paratope and concentration matrices (v sets × m antigens), row-major by
-/// set: `p[i * antigens + j]` = P_{i,j} (eq 4, 6), `c[i * antigens + j]` = C_{i,j} (eq 8).
-#[derive(Debug, Clone, Default, PartialEq, Serialize)]
-pub struct Matrices {
-    /// Number of antibody sets v (rows).
-    pub sets: usize,
-    /// Number of antigens m (columns; Table 1 / 11).
-    pub antigens: usize,
-    /// P, row-major.
-    pub p: Vec<f64>,
-    /// C, row-major.
-    pub c: Vec<f64>,
-}
-
-impl Matrices {
-    /// Row `i` of a row-major matrix as nested vectors (for JSON).
-    pub fn rows(&self, m: &[f64]) -> Vec<Vec<f64>> {
-        if self.antigens == 0 {
-            return Vec::new();
-        }
-        m.chunks(self.antigens).map(<[f64]>::to_vec).collect()
-    }
-}
-
-/// How long each link exchange of a cycle took (the loop measures them around each await).
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
-pub struct ExchangeTimings {
-    /// The first sensor exchange (proximity, and the camera when planned), ms.
-    pub sense_ms: f64,
-    /// The camera follow-up exchange, ms (`None` when there was none).
-    pub camera_ms: Option<f64>,
-    /// Sending the wheel command (until it has left the process), ms.
-    pub actuate_ms: f64,
-    /// From the tick's deadline to the command sent, ms.
-    pub latency_ms: f64,
-    /// How late the loop woke up for the tick, ms.
-    pub late_ms: f64,
-}
-
-/// One control cycle, as every observer sees it.
-#[derive(Debug, Clone, Copy)]
-pub struct CycleRecord<'a> {
-    /// Run number.
-    pub run: u32,
-    /// Cycle number within the run (0-based).
-    pub cycle: u64,
-    /// Time since the start of the run (simulated time on the simulator).
-    pub run_time: Duration,
-    /// Wall-clock time of the cycle, ns since the Unix epoch (monotonic within a session:
-    /// see [`SessionClock`]).
-    pub stamp_ns: u64,
-    /// What was read.
-    pub frame: &'a SensorFrame,
-    /// What the controller decided.
-    pub step: &'a PilotStep,
-    /// The full P and C matrices, when the controller has them and an observer wants them.
-    pub matrices: Option<&'a Matrices>,
-    /// Collisions so far in the run.
-    pub collisions: u32,
-    /// Link exchange timings.
-    pub timings: ExchangeTimings,
-    /// Simulator ground truth (robot and wanderer poses), when on the simulator.
-    pub pose: Option<&'a ArenaPose>,
-}
 
 /// Session time: the wall clock read once at the start, advanced by the loop's (tokio)
 /// clock. Stamps are therefore monotonic even when NTP steps the system clock, and follow

@@ -5,6 +5,7 @@
 //! e-puck, x forward). Walls, doors and markers are line segments, obstacles and robots
 //! cylinders or boxes of their simulated height; the target is drawn in its own colour.
 
+pub use crate::record::{ArenaPose, Planar};
 use epuck_sim::geom::Geom;
 use epuck_sim::sim::{BODY_RADIUS, EPUCK_COLOUR, Static, StaticKind};
 use foxglove::messages::{
@@ -12,28 +13,6 @@ use foxglove::messages::{
     Quaternion, SceneEntity, SceneUpdate, TextPrimitive, Timestamp, Vector3,
     line_primitive::Type as LineType,
 };
-use serde::Serialize;
-
-/// A planar pose in the simulator's world frame: metres, heading in radians counter-clockwise
-/// from east.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
-pub struct Planar {
-    /// x (m, east).
-    pub x: f64,
-    /// y (m, north).
-    pub y: f64,
-    /// Heading (rad).
-    pub heading: f64,
-}
-
-/// The simulator's ground truth at one cycle.
-#[derive(Debug, Clone, Default, PartialEq, Serialize)]
-pub struct ArenaPose {
-    /// The mission robot.
-    pub robot: Planar,
-    /// The wandering dummies.
-    pub wanderers: Vec<Planar>,
-}
 
 /// The world frame's name.
 pub const WORLD_FRAME: &str = "world";

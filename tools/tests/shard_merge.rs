@@ -8,7 +8,7 @@ use epuck_tools::run::{self, RunConfig, SeedsSource, files};
 use epuckd::antibody::{Antibody, LimitsKind};
 use epuckd::antigen::AntigenScheme;
 use epuckd::config::Config;
-use epuckd::daemon::runs::RunLimits;
+use epuckd::runs::RunLimits;
 use epuckd::seeds::{FORMAT, SeedAntibody, SeedSet, SeedsFile};
 use epuckd::trial::TrialSettings;
 use rand::SeedableRng;

@@ -18,8 +18,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use serde::Serialize;
 
-use super::runs::RunSummary;
 use crate::observe::{CycleRecord, Planar, SessionHeader, rfc3339};
+use crate::record::{self, RunEnd, SinkError};
+use crate::runs::RunSummary;
 
 pub use crate::observe::TELEMETRY_SCHEMA;
 
@@ -360,6 +361,27 @@ impl Telemetry {
     }
 }
 
+/// The telemetry file as one sink of the loop: a cycle line per record, a run line per run
+/// end (with the robot's final pose on the simulator).
+impl record::Sink for Telemetry {
+    fn name(&self) -> String {
+        format!("telemetry {}", self.path().display())
+    }
+    fn wants_pose(&self) -> bool {
+        true
+    }
+    fn cycle(&mut self, rec: &CycleRecord<'_>) -> Result<(), SinkError> {
+        Telemetry::cycle(self, rec).map_err(Into::into)
+    }
+    fn run_end(&mut self, end: &RunEnd<'_>) -> Result<(), SinkError> {
+        self.run(end.summary, end.stamp_ns, end.robot)
+            .map_err(Into::into)
+    }
+    fn flush(&mut self) -> Result<(), SinkError> {
+        Telemetry::flush(self).map_err(Into::into)
+    }
+}
+
 /// How much of a file's end [`last_run`] reads.
 const TAIL: u64 = 1 << 20;
 
@@ -396,9 +418,9 @@ mod tests {
 
     use super::*;
     use crate::daemon::io::PilotStep;
-    use crate::daemon::runs::Outcome;
     use crate::frame::SensorFrame;
     use crate::observe::{ArenaPose, ExchangeTimings};
+    use crate::runs::Outcome;
 
     fn header() -> SessionHeader {
         SessionHeader {
@@ -476,7 +498,7 @@ mod tests {
             std::mem::forget(t);
         }
         let mut t = Telemetry::open(&path).unwrap();
-        let s = crate::daemon::runs::RunTracker::new(Default::default(), 1).summary(Outcome::Found);
+        let s = crate::runs::RunTracker::new(Default::default(), 1).summary(Outcome::Found);
         t.run(&s, 0, None).unwrap();
         let l = lines(&path);
         assert_eq!(l.len(), 3);
