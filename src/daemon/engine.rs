@@ -655,206 +655,270 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
     }
 
     /// Run until the requested number of runs is done or a shutdown request arrives; then
-    /// stop the robot (the last command on the wire), save the state, flush telemetry.
+    /// stop the robot (the last command on the wire), save the state, flush the sinks.
     ///
     /// The daemon can be inspected afterwards ([`Daemon::pilot`]).
     pub async fn run(
         &mut self,
         control: &mut mpsc::UnboundedReceiver<Control>,
     ) -> Result<Report, DaemonError> {
-        let tick_len = self.settings.tick;
-        let origin = self.settings.wheel_origin;
-        let next_start = move || match origin {
-            Some(o) => aligned_start(o, Instant::now(), tick_len),
-            None => Instant::now(),
-        };
-        let mut interval = tokio::time::interval_at(next_start(), tick_len);
-        // Five ticks: on the same wheel boundaries as the loop (wakes up with it).
-        let mut watchdog = tokio::time::interval_at(next_start() + tick_len * 5, tick_len * 5);
-        watchdog.set_missed_tick_behavior(MissedTickBehavior::Delay);
-        interval.set_missed_tick_behavior(match self.settings.missed_tick {
-            MissedTick::Skip => MissedTickBehavior::Skip,
-            MissedTick::Delay => MissedTickBehavior::Delay,
-        });
-        let (mut tracker, mut run_start) = self.start_run();
-        let mut phase = Phase::Running;
-        // A next-run request that arrived during a cycle, handled after it.
-        let mut deferred = false;
-        let mut ended: Option<DaemonError> = None;
-        self.notifier.ready("running");
-
-        'main: loop {
-            let event = if std::mem::take(&mut deferred) {
+        let mut lp = self.begin_loop();
+        let ended = loop {
+            let event = if std::mem::take(&mut lp.deferred) {
                 Err(Control::NextRun)
             } else {
                 tokio::select! {
                     biased;
                     c = control.recv() => Err(c.unwrap_or(Control::Shutdown)),
-                    t = interval.tick() => Ok(t),
+                    t = lp.interval.tick() => Ok(t),
                 }
             };
-            let tick = match event {
-                Err(Control::NextRun) => {
-                    if let Phase::Running = phase {
-                        tracing::info!("next-run request: run {} interrupted", tracker.run());
-                        if let Err(stop) =
-                            self.stop_robot(control, &mut deferred, &mut watchdog).await
-                        {
-                            if let Stop::Link(e) = stop {
-                                ended = Some(e);
-                            }
-                            break 'main;
-                        }
-                        self.finish_run(&tracker, Outcome::Interrupted);
-                        self.next_run = tracker.run() + 1;
-                        if let RunStarts::Automatic(arena) = &mut self.starts {
-                            arena.next_run();
-                        }
-                    }
-                    (tracker, run_start) = self.start_run();
-                    phase = Phase::Running;
-                    interval.reset_at(next_start());
-                    continue 'main;
-                }
-                Err(Control::Shutdown) => break 'main,
-                Ok(t) => t,
+            let step = match event {
+                Err(Control::NextRun) => self.on_next_run(&mut lp, control).await,
+                Err(Control::Shutdown) => Err(None),
+                Ok(tick) => self.on_tick(&mut lp, control, tick).await,
             };
-            let woke = Instant::now();
-            let late = woke.saturating_duration_since(tick);
-            if late >= tick_len {
-                let missed = (late.as_nanos() / tick_len.as_nanos()) as u64;
-                tracker.add_missed_ticks(missed);
-                self.report.missed_ticks += missed;
-                tracing::warn!(
-                    "missed {missed} deadline(s): the cycle started {:.1} ms late",
-                    late.as_secs_f64() * 1e3
-                );
+            if let Err(ended) = step {
+                break ended;
             }
-            self.notifier.watchdog();
+        };
+        self.end_loop(lp, ended).await
+    }
 
-            let fault = match phase {
-                Phase::Running => {
-                    let wd = self.notifier.clone();
-                    let r = until_shutdown(
-                        self.cycle(&mut tracker, tick, run_start),
-                        control,
-                        &mut deferred,
-                        &wd,
-                        &mut watchdog,
-                    )
-                    .await;
-                    match r {
-                        Err(_) => break 'main,
-                        Ok(Ok(None)) => {
-                            if self.settings.record_timing {
-                                self.report.timing.push(CycleTiming {
-                                    woke,
-                                    late,
-                                    busy: woke.elapsed(),
-                                });
-                            }
-                            None
-                        }
-                        Ok(Ok(Some(outcome))) => {
-                            // The stop test fired or a cap was reached: the robot stands still.
-                            if let Err(stop) =
-                                self.stop_robot(control, &mut deferred, &mut watchdog).await
-                            {
-                                if let Stop::Link(e) = stop {
-                                    ended = Some(e);
-                                }
-                                break 'main;
-                            }
-                            self.finish_run(&tracker, outcome);
-                            if self.runs_done() {
-                                phase = Phase::Waiting { out_since: None };
-                                break 'main;
-                            }
-                            match &mut self.starts {
-                                RunStarts::Automatic(arena) => {
-                                    arena.next_run();
-                                    (tracker, run_start) = self.start_run();
-                                }
-                                RunStarts::Manual { .. } => {
-                                    tracing::info!(
-                                        "waiting for the next run: put the robot back and send SIGUSR1"
-                                    );
-                                    self.notifier.status("waiting for SIGUSR1 (next run)");
-                                    phase = Phase::Waiting { out_since: None };
-                                }
-                            }
-                            None
-                        }
-                        Ok(Err(fault)) => {
-                            tracker.add_link_fault();
-                            Some(fault)
-                        }
-                    }
-                }
-                Phase::Waiting { ref mut out_since } => {
-                    let RunStarts::Manual {
-                        out_of_view: Some(limit),
-                    } = self.starts
-                    else {
-                        continue;
-                    };
-                    let wd = self.notifier.clone();
-                    let r = until_shutdown(
-                        self.io.sense(SensorRequest::PROXIMITY_CAMERA),
-                        control,
-                        &mut deferred,
-                        &wd,
-                        &mut watchdog,
-                    )
-                    .await;
-                    match r {
-                        Err(_) => break 'main,
-                        Ok(Ok(frame)) => {
-                            if frame.image.is_some() && self.pilot.target_in_view(&frame) {
-                                *out_since = None;
-                            } else {
-                                let since = *out_since.get_or_insert(tick);
-                                if tick.duration_since(since) >= limit {
-                                    tracing::info!("target out of view for {limit:?}: next run");
-                                    self.next_run = tracker.run() + 1;
-                                    (tracker, run_start) = self.start_run();
-                                    phase = Phase::Running;
-                                }
-                            }
-                            None
-                        }
-                        Ok(Err(fault)) => Some(fault),
-                    }
-                }
-            };
-            if let Some(fault) = fault {
-                // This tick had no completed cycle; neither has any tick until the link is
-                // back (the grid restarts then).
-                let down_from = tick.min(woke);
-                let r = self.recover(fault, control).await;
-                let down = down_from.elapsed();
-                let missed = 1 + (down.as_nanos() / tick_len.as_nanos()) as u64;
-                tracker.add_missed_ticks(missed);
-                self.report.missed_ticks += missed;
-                tracker.add_link_down(down);
-                self.report.link_down += down;
-                match r {
-                    Ok(_) => interval.reset_at(next_start()),
-                    Err(Stop::Shutdown) => break 'main,
-                    Err(Stop::Link(e)) => {
-                        ended = Some(e);
-                        break 'main;
-                    }
-                }
+    /// The loop's timers (on the timer wheel's boundaries when known) and the first run.
+    fn begin_loop(&mut self) -> LoopState {
+        let tick = self.settings.tick;
+        let origin = self.settings.wheel_origin;
+        let start = next_start(origin, tick);
+        let mut interval = tokio::time::interval_at(start, tick);
+        // Five ticks: on the same wheel boundaries as the loop (wakes up with it).
+        let mut watchdog = tokio::time::interval_at(start + tick * 5, tick * 5);
+        watchdog.set_missed_tick_behavior(MissedTickBehavior::Delay);
+        interval.set_missed_tick_behavior(match self.settings.missed_tick {
+            MissedTick::Skip => MissedTickBehavior::Skip,
+            MissedTick::Delay => MissedTickBehavior::Delay,
+        });
+        let (tracker, run_start) = self.start_run();
+        self.notifier.ready("running");
+        LoopState {
+            tracker,
+            run_start,
+            phase: Phase::Running,
+            deferred: false,
+            interval,
+            watchdog,
+        }
+    }
+
+    /// SIGUSR1: during a run, stop the robot and end the run as interrupted; then start the
+    /// next run on a fresh tick grid.
+    async fn on_next_run(
+        &mut self,
+        lp: &mut LoopState,
+        control: &mut mpsc::UnboundedReceiver<Control>,
+    ) -> Result<(), Option<DaemonError>> {
+        if let Phase::Running = lp.phase {
+            tracing::info!("next-run request: run {} interrupted", lp.tracker.run());
+            self.stop_robot(control, &mut lp.deferred, &mut lp.watchdog)
+                .await
+                .map_err(Stop::into_ended)?;
+            self.finish_run(&lp.tracker, Outcome::Interrupted);
+            self.next_run = lp.tracker.run() + 1;
+            if let RunStarts::Automatic(arena) = &mut self.starts {
+                arena.next_run();
             }
         }
+        (lp.tracker, lp.run_start) = self.start_run();
+        lp.phase = Phase::Running;
+        lp.interval
+            .reset_at(next_start(self.settings.wheel_origin, self.settings.tick));
+        Ok(())
+    }
 
-        // Shutdown: the last thing we intend the robot to do is stand still.
+    /// One tick of the grid: count a late wake-up, pet the watchdog, then a control cycle
+    /// (or, between runs on hardware, a look for the target), and recover from a fault.
+    async fn on_tick(
+        &mut self,
+        lp: &mut LoopState,
+        control: &mut mpsc::UnboundedReceiver<Control>,
+        tick: Instant,
+    ) -> Result<(), Option<DaemonError>> {
+        let tick_len = self.settings.tick;
+        let woke = Instant::now();
+        let late = woke.saturating_duration_since(tick);
+        if late >= tick_len {
+            let missed = (late.as_nanos() / tick_len.as_nanos()) as u64;
+            lp.tracker.add_missed_ticks(missed);
+            self.report.missed_ticks += missed;
+            tracing::warn!(
+                "missed {missed} deadline(s): the cycle started {:.1} ms late",
+                late.as_secs_f64() * 1e3
+            );
+        }
+        self.notifier.watchdog();
+        let fault = match lp.phase {
+            Phase::Running => self.running_tick(lp, control, tick, woke, late).await?,
+            Phase::Waiting { .. } => self.waiting_tick(lp, control, tick).await?,
+        };
+        match fault {
+            Some(fault) => self.after_fault(lp, control, fault, tick.min(woke)).await,
+            None => Ok(()),
+        }
+    }
+
+    /// A control cycle; at the end of a run, the robot is stopped and the next run starts
+    /// (simulator) or the loop waits for SIGUSR1 (hardware). `Ok(Some(fault))`: the link
+    /// failed during the cycle.
+    async fn running_tick(
+        &mut self,
+        lp: &mut LoopState,
+        control: &mut mpsc::UnboundedReceiver<Control>,
+        tick: Instant,
+        woke: Instant,
+        late: Duration,
+    ) -> Result<Option<LinkFault>, Option<DaemonError>> {
+        let wd = self.notifier.clone();
+        let r = until_shutdown(
+            self.cycle(&mut lp.tracker, tick, lp.run_start),
+            control,
+            &mut lp.deferred,
+            &wd,
+            &mut lp.watchdog,
+        )
+        .await
+        .map_err(Stop::into_ended)?;
+        match r {
+            Ok(None) => {
+                if self.settings.record_timing {
+                    self.report.timing.push(CycleTiming {
+                        woke,
+                        late,
+                        busy: woke.elapsed(),
+                    });
+                }
+                Ok(None)
+            }
+            Ok(Some(outcome)) => {
+                self.run_ended(lp, control, outcome).await?;
+                Ok(None)
+            }
+            Err(fault) => {
+                lp.tracker.add_link_fault();
+                Ok(Some(fault))
+            }
+        }
+    }
+
+    /// The stop test fired or a cap was reached: the robot stands still, the run is
+    /// summarised, and the next one starts (simulator) or is waited for (hardware).
+    /// `Err(None)` once the requested runs are done.
+    async fn run_ended(
+        &mut self,
+        lp: &mut LoopState,
+        control: &mut mpsc::UnboundedReceiver<Control>,
+        outcome: Outcome,
+    ) -> Result<(), Option<DaemonError>> {
+        self.stop_robot(control, &mut lp.deferred, &mut lp.watchdog)
+            .await
+            .map_err(Stop::into_ended)?;
+        self.finish_run(&lp.tracker, outcome);
+        if self.runs_done() {
+            lp.phase = Phase::Waiting { out_since: None };
+            return Err(None);
+        }
+        match &mut self.starts {
+            RunStarts::Automatic(arena) => {
+                arena.next_run();
+                (lp.tracker, lp.run_start) = self.start_run();
+            }
+            RunStarts::Manual { .. } => {
+                tracing::info!("waiting for the next run: put the robot back and send SIGUSR1");
+                self.notifier.status("waiting for SIGUSR1 (next run)");
+                lp.phase = Phase::Waiting { out_since: None };
+            }
+        }
+        Ok(())
+    }
+
+    /// Between runs on hardware with `out_of_view_next_run_s`: look for the target; once it
+    /// has been out of view that long (the experimenter moved the robot), the next run starts.
+    async fn waiting_tick(
+        &mut self,
+        lp: &mut LoopState,
+        control: &mut mpsc::UnboundedReceiver<Control>,
+        tick: Instant,
+    ) -> Result<Option<LinkFault>, Option<DaemonError>> {
+        let RunStarts::Manual {
+            out_of_view: Some(limit),
+        } = self.starts
+        else {
+            return Ok(None);
+        };
+        let wd = self.notifier.clone();
+        let r = until_shutdown(
+            self.io.sense(SensorRequest::PROXIMITY_CAMERA),
+            control,
+            &mut lp.deferred,
+            &wd,
+            &mut lp.watchdog,
+        )
+        .await
+        .map_err(Stop::into_ended)?;
+        let frame = match r {
+            Ok(frame) => frame,
+            Err(fault) => return Ok(Some(fault)),
+        };
+        let Phase::Waiting { out_since } = &mut lp.phase else {
+            return Ok(None);
+        };
+        if frame.image.is_some() && self.pilot.target_in_view(&frame) {
+            *out_since = None;
+        } else {
+            let since = *out_since.get_or_insert(tick);
+            if tick.duration_since(since) >= limit {
+                tracing::info!("target out of view for {limit:?}: next run");
+                self.next_run = lp.tracker.run() + 1;
+                (lp.tracker, lp.run_start) = self.start_run();
+                lp.phase = Phase::Running;
+            }
+        }
+        Ok(None)
+    }
+
+    /// This tick had no completed cycle; neither has any tick until the link is back (the
+    /// grid restarts then). Every tick spent counts as missed, and the time as link-down.
+    async fn after_fault(
+        &mut self,
+        lp: &mut LoopState,
+        control: &mut mpsc::UnboundedReceiver<Control>,
+        fault: LinkFault,
+        down_from: Instant,
+    ) -> Result<(), Option<DaemonError>> {
+        let r = self.recover(fault, control).await;
+        let down = down_from.elapsed();
+        let missed = 1 + (down.as_nanos() / self.settings.tick.as_nanos()) as u64;
+        lp.tracker.add_missed_ticks(missed);
+        self.report.missed_ticks += missed;
+        lp.tracker.add_link_down(down);
+        self.report.link_down += down;
+        r.map_err(Stop::into_ended)?;
+        lp.interval
+            .reset_at(next_start(self.settings.wheel_origin, self.settings.tick));
+        Ok(())
+    }
+
+    /// Shutdown: the last thing we intend the robot to do is stand still. Then the state is
+    /// saved, the sinks flushed and closed, and the total printed.
+    async fn end_loop(
+        &mut self,
+        lp: LoopState,
+        ended: Option<DaemonError>,
+    ) -> Result<Report, DaemonError> {
         self.notifier.stopping();
-        if let Phase::Running = phase
-            && tracker.cycles() > 0
+        if let Phase::Running = lp.phase
+            && lp.tracker.cycles() > 0
         {
-            self.finish_run(&tracker, Outcome::Interrupted);
+            self.finish_run(&lp.tracker, Outcome::Interrupted);
         }
         if let Err(e) = self.io.close().await {
             tracing::warn!("final stop: {e}");
@@ -873,6 +937,37 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
         saved?;
         self.report.totals = self.totals.clone();
         Ok(std::mem::take(&mut self.report))
+    }
+}
+
+/// The loop's own state between ticks.
+struct LoopState {
+    tracker: RunTracker,
+    run_start: Instant,
+    phase: Phase,
+    /// A next-run request that arrived during a cycle, handled after it.
+    deferred: bool,
+    interval: tokio::time::Interval,
+    watchdog: tokio::time::Interval,
+}
+
+/// The next tick-grid start: on the timer wheel's boundary after now when its origin is
+/// known (see [`LoopSettings::wheel_origin`]), else now.
+fn next_start(origin: Option<Instant>, tick: Duration) -> Instant {
+    match origin {
+        Some(o) => aligned_start(o, Instant::now(), tick),
+        None => Instant::now(),
+    }
+}
+
+impl Stop {
+    /// How the loop ends for this stop: a shutdown ends it cleanly (`None`), a lost link
+    /// with its error.
+    fn into_ended(self) -> Option<DaemonError> {
+        match self {
+            Stop::Shutdown => None,
+            Stop::Link(e) => Some(e),
+        }
     }
 }
 
