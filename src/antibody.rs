@@ -400,7 +400,7 @@ impl AntibodyConfig {
     /// Check values; the error names the key as `antibody.key = value` and the allowed
     /// interval. `speed_scale` has no upper bound: commands saturate at the robot's limit.
     pub fn validate(&self) -> Result<(), String> {
-        crate::config::check::interval(
+        crate::validate::interval(
             "antibody.speed_scale",
             self.speed_scale,
             0.0,

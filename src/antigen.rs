@@ -306,7 +306,7 @@ impl PerceptionConfig {
     /// `perception.key = value` and the allowed interval. `blue_min` and `blue_dominance` are
     /// `u8` (0..=255), so a larger value is a parse error naming the line.
     pub fn validate(&self) -> Result<(), String> {
-        use crate::config::check::integer;
+        use crate::validate::integer;
         // IR readings are 0..=4095 (frame.rs): a threshold above 4095 never fires.
         integer(
             "perception.obstacle_threshold",

@@ -5,6 +5,10 @@
 //! struct with `#[serde(deny_unknown_fields, default)]`, so a missing key takes its default
 //! and an unknown key is an error naming it. To add a section, add a field with a
 //! `Default` type here (and its `validate` call in [`Config::validate`]).
+//!
+//! Layering: this module sits above the modules whose sections it holds (antigen, antibody,
+//! rl, ais, hdc); they validate their own sections with the shared range checks of
+//! `crate::validate` and never import this module.
 
 use std::path::Path;
 
@@ -135,56 +139,6 @@ impl Config {
     /// The configuration as TOML.
     pub fn to_toml_string(&self) -> String {
         toml::to_string(self).unwrap_or_default()
-    }
-}
-
-/// Range checks for the sections' own `validate` functions: each returns one line naming the
-/// key as `section.key = value` and the allowed interval, in the words of
-/// [`AisConfig::validate`](crate::ais::AisConfig::validate).
-pub(crate) mod check {
-    /// `key = v` must be a finite number (not NaN or ±∞).
-    pub(crate) fn finite(key: &str, v: f64) -> Result<(), String> {
-        if v.is_finite() {
-            Ok(())
-        } else {
-            Err(format!("{key} = {v} must be a finite number"))
-        }
-    }
-
-    /// `key = v` must be finite and in `[lo, hi]` (`(lo, hi]` when `!lo_closed`); an
-    /// infinite `hi` is written `∞` and leaves the interval open above.
-    pub(crate) fn interval(
-        key: &str,
-        v: f64,
-        lo: f64,
-        hi: f64,
-        lo_closed: bool,
-    ) -> Result<(), String> {
-        finite(key, v)?;
-        let above_lo = if lo_closed { v >= lo } else { v > lo };
-        if above_lo && v <= hi {
-            return Ok(());
-        }
-        let open = if lo_closed { '[' } else { '(' };
-        let (hi, close) = if hi.is_infinite() {
-            ("∞".to_string(), ')')
-        } else {
-            (hi.to_string(), ']')
-        };
-        Err(format!(
-            "{key} = {v} is outside its allowed interval {open}{lo}, {hi}{close}"
-        ))
-    }
-
-    /// `key = v` must be an integer in `[lo, hi]` (`hi = None`: no upper bound).
-    pub(crate) fn integer(key: &str, v: u64, lo: u64, hi: Option<u64>) -> Result<(), String> {
-        if v >= lo && hi.is_none_or(|h| v <= h) {
-            return Ok(());
-        }
-        let hi = hi.map_or("∞)".to_string(), |h| format!("{h}]"));
-        Err(format!(
-            "{key} = {v} is outside its allowed interval [{lo}, {hi}"
-        ))
     }
 }
 
@@ -417,35 +371,6 @@ mod tests {
             .to_string();
         assert!(e.starts_with("config h.toml:3:"), "{e}");
         assert!(!e.contains("ais."), "a header error names no key: {e}");
-    }
-
-    #[test]
-    fn check_helpers_write_the_interval() {
-        use super::check::{finite, integer, interval};
-        assert!(finite("a.b", 1.0).is_ok());
-        assert_eq!(
-            finite("a.b", f64::NAN).unwrap_err(),
-            "a.b = NaN must be a finite number"
-        );
-        assert_eq!(
-            interval("a.b", 2.0, 0.0, 1.0, true).unwrap_err(),
-            "a.b = 2 is outside its allowed interval [0, 1]"
-        );
-        assert_eq!(
-            interval("a.b", 0.0, 0.0, f64::INFINITY, false).unwrap_err(),
-            "a.b = 0 is outside its allowed interval (0, ∞)"
-        );
-        assert!(interval("a.b", 0.0, 0.0, 1.0, true).is_ok());
-        assert!(interval("a.b", 1.0, 0.0, 1.0, true).is_ok());
-        assert_eq!(
-            integer("a.b", 0, 1, None).unwrap_err(),
-            "a.b = 0 is outside its allowed interval [1, ∞)"
-        );
-        assert_eq!(
-            integer("a.b", 11, 1, Some(10)).unwrap_err(),
-            "a.b = 11 is outside its allowed interval [1, 10]"
-        );
-        assert!(integer("a.b", 10, 1, Some(10)).is_ok());
     }
 
     #[test]

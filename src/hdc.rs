@@ -92,7 +92,7 @@ impl HdcConfig {
     /// [0, [`HdcConfig::MAX_ANGLE`]] % and `collision_hold_steps` ≥ 1 (the escape step
     /// itself is always taken, so 0 would mean 1).
     pub fn validate(&self) -> Result<(), String> {
-        use crate::config::check::integer;
+        use crate::validate::integer;
         for (k, v) in [
             ("wander_speed", self.wander_speed),
             ("track_speed", self.track_speed),

@@ -2,8 +2,9 @@
 //! robots.
 //!
 //! * The learning core — [`antigen`], [`antibody`], [`rl`], [`ais`], [`hdc`],
-//!   [`controller`], [`seeds`], [`config`], [`paper`] — is sans-IO and deterministic: no tokio, no clock,
-//!   no I/O; randomness only from a seeded RNG passed in.
+//!   [`controller`], [`seeds`], [`config`], [`paper`], and under them the crate-private
+//!   range checks of `validate` — is sans-IO and deterministic: no tokio, no clock, no I/O;
+//!   randomness only from a seeded RNG passed in.
 //! * [`proto`] holds one `tokio_util::codec` codec per wire format; [`link`] turns serial
 //!   ports, TCP sockets and in-memory pipes into byte streams and runs the session with a
 //!   robot; [`virtual_robot`] is the robot side of every protocol over a simulated body.
@@ -22,6 +23,7 @@ pub mod paper;
 pub mod rl;
 pub mod seeds;
 pub mod trial;
+pub(crate) mod validate;
 
 pub mod link;
 pub mod proto;

@@ -271,7 +271,7 @@ impl RlConfig {
     /// and `near_left_right_factor` and the fraction `vmax_tolerance` must be ≥ 0 (a negative
     /// one would turn the rule's direction around), and `obstacle.min ≤ obstacle.max`.
     pub fn validate(&self) -> Result<(), String> {
-        use crate::config::check::{finite, interval};
+        use crate::validate::{finite, interval};
         let inf = f64::INFINITY;
         for (name, t) in [("ltl", &self.ltl), ("stl", &self.stl)] {
             for (k, v) in [

@@ -102,7 +102,7 @@ impl EvalConfig {
             .map_err(within("perception"))?;
         self.ltl.rl.validate().map_err(within("rl"))?;
         self.ltl.antibody.validate().map_err(within("antibody"))?;
-        use crate::config::check::integer;
+        use crate::validate::integer;
         integer("eval.camera.width", self.camera.width.into(), 1, None)?;
         integer("eval.camera.height", self.camera.height.into(), 1, None)?;
         let fov = f64::from(self.camera.fov_rad);
