@@ -12,7 +12,7 @@ use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
 use super::GaError;
-use super::engine::{GaParams, GenerationRecord};
+use super::record::{GaParams, GenerationRecord};
 
 /// The `format` tag of the current checkpoint version.
 pub const CHECKPOINT_FORMAT: &str = "epuckd-ga-checkpoint/1";

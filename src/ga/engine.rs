@@ -19,8 +19,13 @@ use super::checkpoint::{CHECKPOINT_FORMAT, Checkpoint};
 use super::diversity::{SIGMA_S, SIGMA_U, diversity};
 use super::fitness::{RunOutcome, absolute_fitness, relative_fitness, solution_quality};
 use super::selection::roulette_pair;
-use super::stopping::{self, Assessed, StopReason, StoppingRule};
-use super::{GaError, GaKnobs, derive_seed};
+use super::stopping::{self, Assessed, StopReason};
+use super::{GaError, derive_seed};
+
+// The run's parameters and per-generation record live in `record` (the checkpoint stores
+// them too); re-exported so `ga::engine::GaParams` and `ga::engine::GenerationRecord` still
+// name them.
+pub use super::record::{GaParams, GenerationRecord};
 
 /// Random-stream tags for [`derive_seed`].
 const STREAM_INIT: u64 = 1;
@@ -61,55 +66,6 @@ pub trait Problem: Sync {
     fn type_and_speed(&self, genome: &Self::Genome) -> Vec<(Option<u8>, Option<u16>)>;
 }
 
-/// The GA parameters of one run.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct GaParams {
-    /// Number of autonomous populations (1, or 5 as in the paper's preferred scheme).
-    pub populations: usize,
-    /// Robots per population (`x` in §4.2; at least 2 to pick two distinct parents).
-    pub size: usize,
-    /// The run seed; every random stream is derived from it.
-    pub seed: u64,
-    /// Which stopping criteria apply.
-    pub rule: StoppingRule,
-    /// The GA knobs.
-    #[serde(default)]
-    pub knobs: GaKnobs,
-    /// An extra cap on the number of generations evaluated (not in the paper; for smoke
-    /// tests). `None` for none.
-    #[serde(default)]
-    pub max_generations: Option<u32>,
-}
-
-impl GaParams {
-    /// Check the parameters; the error names the field and value.
-    pub fn validate(&self) -> Result<(), GaError> {
-        if self.populations == 0 {
-            return Err(GaError::BadParam {
-                field: "populations",
-                value: "0".into(),
-                why: "must be ≥ 1",
-            });
-        }
-        if self.size < 2 {
-            return Err(GaError::BadParam {
-                field: "size",
-                value: self.size.to_string(),
-                why: "must be ≥ 2 (two distinct parents per child)",
-            });
-        }
-        if self.max_generations == Some(0) {
-            return Err(GaError::BadParam {
-                field: "max_generations",
-                value: "0".into(),
-                why: "must be ≥ 1",
-            });
-        }
-        self.knobs.validate()
-    }
-}
-
 /// One evaluated individual.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Evaluated<G> {
@@ -125,32 +81,6 @@ pub struct Evaluated<G> {
     pub fitness: f64,
     /// Simulated seconds of all its runs.
     pub sim_s: f64,
-}
-
-/// What one generation looked like.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct GenerationRecord {
-    /// Generation number (0-based).
-    pub generation: u32,
-    /// Mean T, C, f of the robots assessed for convergence.
-    pub assessed: Assessed,
-    /// T, C, f of the single fittest robot of the generation.
-    pub best: Assessed,
-    /// Mean absolute fitness over every robot of every population.
-    pub mean_f: f64,
-    /// Solution quality `^L q = (T + 8C)/2` of the assessed robots' means (§6.1).
-    pub quality: f64,
-    /// Type diversity `Z_U` of the assessed robots (eq 13).
-    pub z_u: f64,
-    /// Speed diversity `Z_S` of the assessed robots (eq 13).
-    pub z_s: f64,
-    /// Robots that reached the finish line.
-    pub finished: usize,
-    /// Simulated seconds summed over every evaluation run of the generation.
-    #[serde(default)]
-    pub sim_s: f64,
-    /// The criterion that stopped the GA after this generation, if any.
-    pub stop: Option<StopReason>,
 }
 
 /// The end of a GA run.
@@ -488,6 +418,8 @@ mod tests {
     use rand::RngExt;
 
     use super::*;
+    use crate::ga::GaKnobs;
+    use crate::ga::stopping::StoppingRule;
 
     /// A cheap stand-in problem: eight "speeds" that should approach 700; the task time is
     /// the distance from that plus noise from the evaluation RNG.

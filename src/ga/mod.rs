@@ -17,6 +17,9 @@
 //!   evaluations in parallel (rayon) and every random stream derived from
 //!   (run seed, generation, population, individual), so results do not depend on the thread
 //!   count, and a resumable [`checkpoint`] after every generation.
+//! * [`record`] — a run's parameters and per-generation record, the data the engine
+//!   produces and the checkpoint stores (below both, so the checkpoint does not import the
+//!   engine).
 //!
 //! Where the paper is silent the defaults of docs/algorithm.md §5 are used, each a field of
 //! [`GaKnobs`].
@@ -29,6 +32,7 @@ pub mod fitness;
 pub mod ltl;
 pub mod operators;
 pub mod plot;
+pub mod record;
 pub mod seeding;
 pub mod selection;
 pub mod stopping;
@@ -37,8 +41,9 @@ pub mod through_link;
 use serde::{Deserialize, Serialize};
 
 pub use checkpoint::Checkpoint;
-pub use engine::{Evaluated, Ga, GaParams, GaResult, GenerationRecord, Problem, StepOutcome};
+pub use engine::{Evaluated, Ga, GaResult, Problem, StepOutcome};
 pub use fitness::{FailureTime, RunOutcome};
+pub use record::{GaParams, GenerationRecord};
 pub use stopping::{Assessed, StopReason, StoppingRule, Tolerance};
 
 /// Errors of the GA.

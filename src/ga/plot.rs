@@ -8,7 +8,7 @@ use epuck_plot::plotters::chart::SeriesLabelPosition;
 use epuck_plot::{LinePanel, RGBColor, RgbImage, Series, Stroke};
 
 use super::GaError;
-use super::engine::GenerationRecord;
+use super::record::GenerationRecord;
 
 const W: u32 = 900;
 const H: u32 = 680;
