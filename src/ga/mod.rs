@@ -19,7 +19,10 @@
 //!   count, and a resumable [`checkpoint`] after every generation.
 //! * [`record`] — a run's parameters and per-generation record, the data the engine
 //!   produces and the checkpoint stores (below both, so the checkpoint does not import the
-//!   engine).
+//!   engine);
+//! * [`run`] — what one evaluation run is given (`[eval]`) and what it reports, shared by
+//!   the direct and the through-link path (below both, so `through_link` does not import
+//!   `evaluation`).
 //!
 //! Where the paper is silent the defaults of docs/algorithm.md §5 are used, each a field of
 //! [`GaKnobs`].
@@ -33,6 +36,7 @@ pub mod ltl;
 pub mod operators;
 pub mod plot;
 pub mod record;
+pub mod run;
 pub mod seeding;
 pub mod selection;
 pub mod stopping;

@@ -27,11 +27,11 @@ use crate::proto::Protocol;
 use crate::virtual_robot::{self, Options, SharedBody, VirtualRobot};
 
 use super::GaKnobs;
-use super::evaluation::{EvalConfig, RunReport};
 use super::ltl::{LtlController, Robot};
+use super::run::{EvalConfig, RunReport};
 
 /// Evaluate `robot` through the link (see the module docs). Same arguments and, for the
-/// same seeds, the same report as [`super::evaluation::evaluate_direct`].
+/// same seeds, the same report as the direct path (`evaluation::evaluate_direct`).
 pub fn evaluate_through_link(
     robot: &Robot,
     world: &World,
