@@ -11,8 +11,9 @@ use std::collections::BTreeSet;
 use std::fmt::Write as _;
 
 use crate::plan::{Experiment, SetId, SystemId};
+use crate::record::dataset::{Dataset, Metric};
 use crate::record::{Caps, StlRow};
-use crate::report::{self, Dataset, Metric};
+use crate::report;
 use crate::stats::{TTestKind, mean, t_test};
 use epuckd::trial::TrialEnd;
 
@@ -307,7 +308,7 @@ mod tests {
             }
         }
         Dataset {
-            meta: crate::report::Meta {
+            meta: crate::record::dataset::Meta {
                 base_seed: 1,
                 experiments: vec!["stl".into()],
                 trials: 10,

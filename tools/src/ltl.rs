@@ -22,9 +22,10 @@ use epuckd::ga::{Ga, GaKnobs, GaParams, GaResult, Problem, RunOutcome, StoppingR
 use indicatif::{ProgressBar, ProgressStyle};
 use rand_chacha::ChaCha8Rng;
 
+use crate::inputs::{RunConfig, SeedsSource};
 use crate::plan::{Experiment, TrialSpec, seeds_ga_seed, seeds_key};
-use crate::record::{HistoryRow, LtlRow};
-use crate::run::{RunConfig, SeedsSource};
+use crate::record::dataset::seeds_file_name;
+use crate::record::{HistoryRow, LtlRow, RERUNS};
 
 /// An [`LtlProblem`] that also sums the simulated time of every evaluation (in integer
 /// nanoseconds, so the sum does not depend on the order the threads finish in).
@@ -138,9 +139,6 @@ pub fn run_ga(
     ))
 }
 
-/// Fresh evaluation runs of each chosen robot after a Table 6 GA run, for `lq_rerun`.
-pub const RERUNS: u32 = 3;
-
 /// ᴸq of the chosen robots re-evaluated `RERUNS` times each with seeds derived from `seed`:
 /// the mean T (with the failure penalty) and C over all re-runs, then `(T + 8C)/2`.
 pub fn rerun_quality(
@@ -226,7 +224,7 @@ pub fn evolve_stl_seeds(
     let n = evolved.attempts.len();
     let file = seeding::seeds_file(&evolved.result, &problem, evolved.attempts);
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
-    let path = out.join(crate::run::seeds_file_name(&seeds_key(e, file_index)));
+    let path = out.join(seeds_file_name(&seeds_key(e, file_index)));
     file.save(&path).map_err(|e| anyhow::anyhow!("{e}"))?;
     Ok(SeedsSource {
         origin: format!(

@@ -110,6 +110,18 @@ impl SystemId {
     }
 }
 
+/// The AIS system of a system id: `None` for the hand-designed controllers (HDC, HDC-T).
+pub fn ais_system(s: SystemId) -> Option<epuckd::ais::System> {
+    use epuckd::ais::System;
+    match s {
+        SystemId::Sie => Some(System::Sie),
+        SystemId::Srl => Some(System::Srl),
+        SystemId::Uie => Some(System::Uie),
+        SystemId::Url => Some(System::Url),
+        SystemId::Hdc | SystemId::HdcTrack => None,
+    }
+}
+
 impl FromStr for SystemId {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {

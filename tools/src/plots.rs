@@ -7,9 +7,9 @@ use anyhow::Context;
 use epuck_plot::plotters::chart::SeriesLabelPosition;
 use epuck_plot::{BoxItem, BoxPanel, FiveNumber, LinePanel, RGBColor, RgbImage, Series, Stroke};
 
-use crate::plan::{Experiment, STL_WORLDS, Scheme, SetId, SystemId, stl_rows};
-use crate::record::write_atomic;
-use crate::report::{Dataset, Metric, cell_values};
+use crate::plan::{Experiment, LTL_WORLDS, STL_WORLDS, Scheme, SetId, SystemId, stl_rows};
+use crate::record::dataset::{Dataset, Metric, cell_values};
+use crate::record::{HistoryRow, write_atomic};
 use crate::stats::five_number;
 
 /// Colour of a (system, set) box.
@@ -122,7 +122,7 @@ pub fn convergence_plot(ds: &Dataset, world: &str, path: &Path) -> anyhow::Resul
     let mut fitness = Vec::new();
     let mut diversity = Vec::new();
     for (i, s) in Scheme::TABLE6.iter().enumerate() {
-        let h: Vec<&crate::record::HistoryRow> = ds
+        let h: Vec<&HistoryRow> = ds
             .history
             .iter()
             .filter(|h| h.world == world && h.scheme == *s && h.repeat == 0)
@@ -131,7 +131,7 @@ pub fn convergence_plot(ds: &Dataset, world: &str, path: &Path) -> anyhow::Resul
             continue;
         }
         let col = scheme_colour(i);
-        let pts = |f: &dyn Fn(&crate::record::HistoryRow) -> f64| -> Vec<(f64, f64)> {
+        let pts = |f: &dyn Fn(&HistoryRow) -> f64| -> Vec<(f64, f64)> {
             h.iter().map(|r| (f64::from(r.generation), f(r))).collect()
         };
         fitness.push(Series {
@@ -195,7 +195,7 @@ pub fn write_all(ds: &Dataset, out: &Path) -> anyhow::Result<()> {
             box_plot(ds, e, m, &out.join(format!("box_{}_{f}.png", e.name())))?;
         }
     }
-    for w in crate::plan::LTL_WORLDS {
+    for w in LTL_WORLDS {
         if ds.history.iter().any(|h| h.world == w) {
             convergence_plot(ds, w, &out.join(format!("ga_convergence_{w}.png")))?;
         }

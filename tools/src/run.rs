@@ -11,92 +11,27 @@ use std::time::Instant;
 
 use anyhow::{Context, bail};
 use epuck_sim::{Sim, World};
-use epuckd::ais::{IdiotypicNetwork, System};
-use epuckd::antibody::Antibody;
+use epuckd::ais::IdiotypicNetwork;
 use epuckd::antigen::AntigenScheme;
 use epuckd::config::Config;
-use epuckd::seeds::SeedsFile;
-use epuckd::trial::{TrialSettings, run_stl_trial_observed};
+use epuckd::trial::run_stl_trial_observed;
 use indicatif::{ProgressBar, ProgressStyle};
-use rand::{RngExt, SeedableRng};
-use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
 use crate::plan::{
-    Experiment, PlanParams, SetId, Shard, SystemId, TrialSpec, full_plan, name_id, random_set_seed,
-    seeds_key,
+    Experiment, PlanParams, SetId, SystemId, TrialSpec, ais_system, full_plan, name_id, seeds_key,
 };
+use crate::record::dataset::{Dataset, Meta, paper_deviations};
 use crate::record::{
-    ActingRow, CsvRow, HistoryRow, LtlRow, StlRow, canonicalise, read_csv, to_csv, write_atomic,
+    ActingRow, CsvRow, HistoryRow, LtlRow, StlRow, canonicalise, to_csv, write_atomic,
 };
-use crate::report::{Dataset, Meta, render};
+use crate::report::render;
+use crate::trace::{controller_for, random_set};
 
-/// File names inside an output directory.
-pub mod files {
-    /// STL trials.
-    pub const STL: &str = "stl.csv";
-    /// What each STL trial's controller did (acting sets per antigen, penalties).
-    pub const ACTING: &str = "stl_acting.csv";
-    /// GA runs.
-    pub const LTL: &str = "ltl.csv";
-    /// GA generations.
-    pub const HISTORY: &str = "ltl_history.csv";
-    /// Run parameters.
-    pub const META: &str = "meta.json";
-    /// The report.
-    pub const REPORT: &str = "report.md";
-}
-
-/// Where the seeded systems' behaviour sets come from.
-#[derive(Debug, Clone)]
-pub struct SeedsSource {
-    /// The seeds file.
-    pub file: SeedsFile,
-    /// For people: path or how it was made.
-    pub origin: String,
-}
-
-impl SeedsSource {
-    /// FNV-1a digest (hex) of the file's canonical JSON.
-    pub fn digest(&self) -> String {
-        format!("{:016x}", name_id(&self.file.to_json_string()))
-    }
-}
-
-/// Everything a run needs besides the output directory.
-#[derive(Debug, Clone)]
-pub struct RunConfig {
-    /// What to run.
-    pub params: PlanParams,
-    /// Which slice.
-    pub shard: Shard,
-    /// Seeds files of the eight-antigen seeded systems, one per `params.seed_files`
-    /// (required for `stl`).
-    pub seeds_stl: Vec<SeedsSource>,
-    /// Seeds files of the nine-antigen seeded systems (required for `nine`).
-    pub seeds_nine: Vec<SeedsSource>,
-    /// The learning core's knobs (antigen scheme is set per experiment).
-    pub config: Config,
-    /// Trial caps and accounting.
-    pub settings: TrialSettings,
-    /// Show progress bars.
-    pub progress: bool,
-    /// Result-changing command-line options, recorded in `meta.json` and the report.
-    pub options: Vec<String>,
-    /// Camera range of the simulated e-puck (m); `None` = the simulator's default. The
-    /// modelling choice of how far the target can be seen (docs/stl.md).
-    pub camera_range_m: Option<f64>,
-}
-
-impl RunConfig {
-    /// The seeds files of `e`'s seeded systems.
-    pub fn seeds_for(&self, e: Experiment) -> &[SeedsSource] {
-        match e {
-            Experiment::Nine => &self.seeds_nine,
-            _ => &self.seeds_stl,
-        }
-    }
-}
+/// What a run is given, the names of an output directory's files and how to read one back:
+/// they live below the runner, so that the GA runs and the report can use them too.
+pub use crate::inputs::{RunConfig, SeedsSource};
+pub use crate::record::dataset::{files, load_dataset, seeds_file_name};
 
 /// What a run did.
 #[derive(Debug, Clone, PartialEq)]
@@ -129,16 +64,6 @@ fn scheme_of(e: Experiment) -> AntigenScheme {
         AntigenScheme::Nine
     } else {
         AntigenScheme::Eight
-    }
-}
-
-fn ais_system(s: SystemId) -> Option<System> {
-    match s {
-        SystemId::Sie => Some(System::Sie),
-        SystemId::Srl => Some(System::Srl),
-        SystemId::Uie => Some(System::Uie),
-        SystemId::Url => Some(System::Url),
-        SystemId::Hdc | SystemId::HdcTrack => None,
     }
 }
 
@@ -196,9 +121,8 @@ impl StlInputs<'_> {
             (None, Some(net)) => network_digest(net),
             (None, None) => "-".into(),
         };
-        let mut controller =
-            crate::trace::controller_for(cfg, system, set, seeds.map(|s| &s.file), random, seed)
-                .with_context(|| format!("{spec:?}"))?;
+        let mut controller = controller_for(cfg, system, set, seeds.map(|s| &s.file), random, seed)
+            .with_context(|| format!("{spec:?}"))?;
         let w = self
             .worlds
             .get(world)
@@ -238,67 +162,6 @@ impl StlInputs<'_> {
         };
         Ok((row, acting))
     }
-}
-
-/// The random behaviour set `set` (R1, R2) of an unseeded system (§6.4). For nine antigens
-/// (§6.6: "only R1 is used") it is the eight-antigen set extended: antigens 0–4 keep their
-/// antibodies and P, the new antigen 5 ("near left and right") gets a random antibody and P,
-/// and the collision antigens move from 5–7 to 6–8 — so the 8-vs-9 comparison changes the
-/// antigen space, not the random draw.
-pub fn random_set(
-    c: &Config,
-    base_seed: u64,
-    e: Experiment,
-    system: System,
-    set: SetId,
-) -> anyhow::Result<IdiotypicNetwork> {
-    let limits = c.antibody.limits;
-    let mut rng = ChaCha8Rng::seed_from_u64(random_set_seed(base_seed, Experiment::Stl, set));
-    let eight = IdiotypicNetwork::unseeded(
-        c.ais.clone(),
-        system,
-        AntigenScheme::Eight,
-        limits,
-        &mut rng,
-    )?;
-    if e != Experiment::Nine {
-        return Ok(eight);
-    }
-    let mut rng9 = ChaCha8Rng::seed_from_u64(random_set_seed(base_seed, Experiment::Nine, set));
-    let v = eight.sets();
-    let p8 = eight.paratope();
-    let mut antibodies = Vec::with_capacity(v);
-    let mut p = nalgebra::DMatrix::zeros(v, 9);
-    for i in 0..v {
-        let row = &eight.antibodies()[i];
-        let mut r = Vec::with_capacity(9);
-        for j in 0..9 {
-            match j {
-                0..=4 => {
-                    r.push(row[j]);
-                    p[(i, j)] = p8[(i, j)];
-                }
-                5 => {
-                    r.push(Antibody::random(&limits.limits(), &mut rng9));
-                    p[(i, j)] = rng9.random_range(c.ais.random_p_min..=c.ais.random_p_max);
-                }
-                _ => {
-                    r.push(row[j - 1]);
-                    p[(i, j)] = p8[(i, j - 1)];
-                }
-            }
-        }
-        antibodies.push(r);
-    }
-    Ok(IdiotypicNetwork::from_parts(
-        c.ais.clone(),
-        system,
-        AntigenScheme::Nine,
-        limits,
-        antibodies,
-        p,
-        &mut rng9,
-    )?)
 }
 
 fn build_stl_inputs<'a>(cfg: &'a RunConfig, specs: &[TrialSpec]) -> anyhow::Result<StlInputs<'a>> {
@@ -432,7 +295,7 @@ pub fn run(cfg: &RunConfig, out: &Path, ltl: Option<LtlRunner>) -> anyhow::Resul
         stl,
         acting,
         // a calibration already in the output directory stays in its report
-        calibration: crate::calibrate::read(out)?.unwrap_or_default(),
+        calibration: crate::record::calibration::read(out)?.unwrap_or_default(),
         ltl: ltl_rows,
         history,
         seeds_files,
@@ -481,7 +344,7 @@ pub fn meta_of(cfg: &RunConfig) -> Meta {
         seeds,
         options: cfg.options.clone(),
         seed_files: cfg.params.seed_files,
-        deviations: crate::report::paper_deviations(&cfg.config),
+        deviations: paper_deviations(&cfg.config),
         ais: Some(cfg.config.ais.clone()),
     }
 }
@@ -525,41 +388,6 @@ pub fn write_report(ds: &Dataset, out: &Path) -> anyhow::Result<()> {
         crate::calibrate::write_maps(&ds.calibration, &chosen, out)?;
     }
     crate::plots::write_all(ds, out)
-}
-
-/// `seeds-<key>.json` (key: [`crate::plan::seeds_key`], e.g. `stl`, `stl-2`).
-pub fn seeds_file_name(key: &str) -> String {
-    format!("seeds-{key}.json")
-}
-
-/// Read the data set of an output directory.
-pub fn load_dataset(dir: &Path) -> anyhow::Result<Dataset> {
-    let meta_path = dir.join(files::META);
-    let text = std::fs::read_to_string(&meta_path)
-        .with_context(|| format!("cannot read {}", meta_path.display()))?;
-    let meta: Meta = serde_json::from_str(&text)
-        .with_context(|| format!("{}: not a valid meta.json", meta_path.display()))?;
-    let mut ds = Dataset {
-        meta,
-        stl: read_csv(&dir.join(files::STL))?,
-        acting: read_csv(&dir.join(files::ACTING))?,
-        calibration: crate::calibrate::read(dir)?.unwrap_or_default(),
-        ltl: read_csv(&dir.join(files::LTL))?,
-        history: read_csv(&dir.join(files::HISTORY))?,
-        seeds_files: BTreeMap::new(),
-    };
-    let keys: Vec<String> = ds.meta.seeds.keys().cloned().collect();
-    for key in keys {
-        let p = dir.join(seeds_file_name(&key));
-        if p.exists() {
-            let f = SeedsFile::load(&p).map_err(|e| anyhow::anyhow!("{e}"))?;
-            ds.seeds_files.insert(key, f);
-        }
-    }
-    canonicalise(&mut ds.stl, files::STL)?;
-    canonicalise(&mut ds.acting, files::ACTING)?;
-    canonicalise(&mut ds.ltl, files::LTL)?;
-    Ok(ds)
 }
 
 /// Merge the output directories of shards into `out` (CSVs, meta, report, plots). The shards
@@ -632,28 +460,4 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> anyhow::Result<(usize, usize)> {
     let expected = full_plan(&params).len();
     write_outputs(&all, out)?;
     Ok((all.stl.len() + all.ltl.len(), expected))
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn nine_antigen_random_set_extends_the_eight_antigen_one() {
-        let c = Config::default();
-        let e8 = random_set(&c, 3, Experiment::Stl, System::Uie, SetId::R1).unwrap();
-        let e9 = random_set(&c, 3, Experiment::Nine, System::Uie, SetId::R1).unwrap();
-        let url = random_set(&c, 3, Experiment::Stl, System::Url, SetId::R1).unwrap();
-        let r2 = random_set(&c, 3, Experiment::Stl, System::Uie, SetId::R2).unwrap();
-        assert_eq!(e8.antibodies(), url.antibodies(), "UIE and URL share R1");
-        assert_ne!(e8.antibodies(), r2.antibodies());
-        assert_eq!((e8.antigens(), e9.antigens()), (8, 9));
-        for i in 0..e8.sets() {
-            for j in 0..8 {
-                let j9 = if j < 5 { j } else { j + 1 };
-                assert_eq!(e8.antibody(i, j), e9.antibody(i, j9));
-                assert_eq!(e8.paratope()[(i, j)], e9.paratope()[(i, j9)]);
-            }
-        }
-    }
 }

@@ -4,7 +4,8 @@
 //! A trial is named as in `stl.csv` (experiment, system, set, world, trial index, base seed)
 //! and rebuilt exactly as the sweep builds it ([`controller_for`]: the same controller seed,
 //! layout seed, random set R1/R2 and seeds file), then run through
-//! [`epuckd::trial::trace_stl_trial`] — the loop the results come from.
+//! [`epuckd::trial::trace_stl_trial`] — the loop the results come from. The sweep (`run`)
+//! builds its trials' controllers and random sets here too.
 //!
 //! Columns: `t_s, x, y, heading` (pose at the reading), `antigen, alpha, beta, difference,
 //! scored_set, scored_antigen, score, penalised, replaced, vmax, blue_px, found`, then
@@ -15,23 +16,16 @@ use std::fmt::Write as _;
 use anyhow::Context;
 use epuck_sim::{Sim, World};
 use epuckd::ais::{IdiotypicNetwork, System};
+use epuckd::antibody::Antibody;
+use epuckd::antigen::AntigenScheme;
 use epuckd::config::Config;
 use epuckd::controller::{AisController, Controller, HandDesignedController};
 use epuckd::seeds::SeedsFile;
 use epuckd::trial::{TracePoint, TrialResult, TrialSettings, trace_stl_trial};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 
-use crate::plan::{Experiment, SetId, SystemId, TrialSpec};
-
-/// The AIS system of a (non-HDC) system id.
-pub fn ais_system(s: SystemId) -> Option<System> {
-    match s {
-        SystemId::Sie => Some(System::Sie),
-        SystemId::Srl => Some(System::Srl),
-        SystemId::Uie => Some(System::Uie),
-        SystemId::Url => Some(System::Url),
-        SystemId::Hdc | SystemId::HdcTrack => None,
-    }
-}
+use crate::plan::{Experiment, SetId, SystemId, TrialSpec, ais_system, random_set_seed};
 
 /// The controller of one STL trial, as the sweep builds it: the HDC (HDC-T: with
 /// `hdc.track_target = true`), a seeded network from
@@ -65,6 +59,67 @@ pub fn controller_for(
             Box::new(AisController::new(cfg, net.clone(), seed))
         }
     })
+}
+
+/// The random behaviour set `set` (R1, R2) of an unseeded system (§6.4). For nine antigens
+/// (§6.6: "only R1 is used") it is the eight-antigen set extended: antigens 0–4 keep their
+/// antibodies and P, the new antigen 5 ("near left and right") gets a random antibody and P,
+/// and the collision antigens move from 5–7 to 6–8 — so the 8-vs-9 comparison changes the
+/// antigen space, not the random draw.
+pub fn random_set(
+    c: &Config,
+    base_seed: u64,
+    e: Experiment,
+    system: System,
+    set: SetId,
+) -> anyhow::Result<IdiotypicNetwork> {
+    let limits = c.antibody.limits;
+    let mut rng = ChaCha8Rng::seed_from_u64(random_set_seed(base_seed, Experiment::Stl, set));
+    let eight = IdiotypicNetwork::unseeded(
+        c.ais.clone(),
+        system,
+        AntigenScheme::Eight,
+        limits,
+        &mut rng,
+    )?;
+    if e != Experiment::Nine {
+        return Ok(eight);
+    }
+    let mut rng9 = ChaCha8Rng::seed_from_u64(random_set_seed(base_seed, Experiment::Nine, set));
+    let v = eight.sets();
+    let p8 = eight.paratope();
+    let mut antibodies = Vec::with_capacity(v);
+    let mut p = nalgebra::DMatrix::zeros(v, 9);
+    for i in 0..v {
+        let row = &eight.antibodies()[i];
+        let mut r = Vec::with_capacity(9);
+        for j in 0..9 {
+            match j {
+                0..=4 => {
+                    r.push(row[j]);
+                    p[(i, j)] = p8[(i, j)];
+                }
+                5 => {
+                    r.push(Antibody::random(&limits.limits(), &mut rng9));
+                    p[(i, j)] = rng9.random_range(c.ais.random_p_min..=c.ais.random_p_max);
+                }
+                _ => {
+                    r.push(row[j - 1]);
+                    p[(i, j)] = p8[(i, j - 1)];
+                }
+            }
+        }
+        antibodies.push(r);
+    }
+    Ok(IdiotypicNetwork::from_parts(
+        c.ais.clone(),
+        system,
+        AntigenScheme::Nine,
+        limits,
+        antibodies,
+        p,
+        &mut rng9,
+    )?)
 }
 
 /// Which trial to trace.
@@ -103,16 +158,12 @@ pub fn trace(
     };
     let mut cfg = config.clone();
     if p.experiment == Experiment::Nine {
-        cfg.perception.antigens = epuckd::antigen::AntigenScheme::Nine;
+        cfg.perception.antigens = AntigenScheme::Nine;
     }
     let random = match (ais_system(p.system), p.set) {
-        (Some(sys), SetId::R1 | SetId::R2) => Some(crate::run::random_set(
-            &cfg,
-            p.base_seed,
-            p.experiment,
-            sys,
-            p.set,
-        )?),
+        (Some(sys), SetId::R1 | SetId::R2) => {
+            Some(random_set(&cfg, p.base_seed, p.experiment, sys, p.set)?)
+        }
         _ => None,
     };
     let mut ctl = controller_for(
@@ -223,5 +274,24 @@ mod tests {
             .err()
             .unwrap();
         assert!(e.to_string().contains("seeds"), "{e}");
+    }
+
+    #[test]
+    fn nine_antigen_random_set_extends_the_eight_antigen_one() {
+        let c = Config::default();
+        let e8 = random_set(&c, 3, Experiment::Stl, System::Uie, SetId::R1).unwrap();
+        let e9 = random_set(&c, 3, Experiment::Nine, System::Uie, SetId::R1).unwrap();
+        let url = random_set(&c, 3, Experiment::Stl, System::Url, SetId::R1).unwrap();
+        let r2 = random_set(&c, 3, Experiment::Stl, System::Uie, SetId::R2).unwrap();
+        assert_eq!(e8.antibodies(), url.antibodies(), "UIE and URL share R1");
+        assert_ne!(e8.antibodies(), r2.antibodies());
+        assert_eq!((e8.antigens(), e9.antigens()), (8, 9));
+        for i in 0..e8.sets() {
+            for j in 0..8 {
+                let j9 = if j < 5 { j } else { j + 1 };
+                assert_eq!(e8.antibody(i, j), e9.antibody(i, j9));
+                assert_eq!(e8.paratope()[(i, j)], e9.paratope()[(i, j9)]);
+            }
+        }
     }
 }

@@ -3,7 +3,10 @@
 //! * `stl.csv` — one row per STL trial (experiments `stl` and `nine`), [`StlRow`];
 //! * `ltl.csv` — one row per GA run, [`LtlRow`];
 //! * `ltl_history.csv` — one row per GA generation of every run, [`HistoryRow`] (for the
-//!   convergence plots).
+//!   convergence plots);
+//! * `stl_acting.csv` — what each STL trial's controller did, [`ActingRow`];
+//! * `calibrate.csv` — the calibration grids, [`calibration`];
+//! * the whole output directory read back as one data set, [`dataset`].
 //!
 //! Floats are written in Rust's shortest round-trip form, so reading a file back and writing
 //! it again gives the same bytes, and a report made from merged shard files is identical to
@@ -16,6 +19,9 @@ use anyhow::{Context, bail};
 pub use epuckd::trial::TrialEnd;
 
 use crate::plan::{Experiment, Scheme, SetId, SystemId, TrialSpec};
+
+pub mod calibration;
+pub mod dataset;
 
 /// The caps and weight of §6.4 / eq 14.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -266,6 +272,10 @@ impl CsvRow for StlRow {
     }
 }
 
+/// Fresh evaluation runs of each chosen robot after a Table 6 GA run, for
+/// [`LtlRow::lq_rerun`].
+pub const RERUNS: u32 = 3;
+
 /// One GA run (one repeat of a Table 6 cell).
 #[derive(Debug, Clone, PartialEq)]
 pub struct LtlRow {
@@ -295,7 +305,7 @@ pub struct LtlRow {
     /// The criterion that stopped the GA (`converged`, `good_enough`, `stalled`,
     /// `generation_limit`, …).
     pub stop_reason: String,
-    /// ᴸq of the same chosen robots re-evaluated [`crate::ltl::RERUNS`] times each with fresh
+    /// ᴸq of the same chosen robots re-evaluated [`RERUNS`] times each with fresh
     /// seeds (mean T and C over the re-runs): ᴸq without the luck of the run that selected
     /// them.
     pub lq_rerun: f64,
