@@ -27,7 +27,7 @@ use rayon::prelude::*;
 
 use crate::heatmap::HeatMap;
 use crate::plan::{Experiment, SetId, SystemId, TrialSpec};
-use crate::record::calibration::rate_pct;
+use crate::record::calibration::{grids_in, rate_pct};
 use crate::record::{Caps, TrialEnd};
 
 /// The rows, grids and file names of `calibrate.csv`, which live with the other records.
@@ -281,10 +281,7 @@ pub fn write_maps(
     out: &Path,
 ) -> anyhow::Result<Vec<String>> {
     let mut written = Vec::new();
-    let mut kinds: Vec<GridKind> = rows.iter().map(|r| r.grid).collect();
-    kinds.sort();
-    kinds.dedup();
-    for kind in kinds {
+    for kind in grids_in(rows) {
         let (ry, cx) = kind.axes();
         let mark_of = |rv: &[f64], cv: &[f64]| {
             chosen

@@ -14,17 +14,13 @@ use crate::plan::{Experiment, SetId, SystemId};
 use crate::record::dataset::{Dataset, Metric};
 use crate::record::{Caps, StlRow};
 use crate::report;
+use crate::report::common::fmt_mean;
 use crate::stats::{TTestKind, mean, t_test};
 use epuckd::trial::TrialEnd;
 
+/// A mean with two decimals below 100 (the report's number format, [`fmt_mean`]).
 fn fmt(x: f64) -> String {
-    if x.is_nan() {
-        "–".into()
-    } else if x.abs() >= 100.0 {
-        format!("{x:.0}")
-    } else {
-        format!("{x:.2}")
-    }
+    fmt_mean(x, 2)
 }
 
 /// The report's verdict lines (`* **H1** — …`).

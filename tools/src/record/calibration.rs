@@ -201,6 +201,14 @@ pub fn png_name(kind: GridKind, metric: &str) -> String {
     format!("calibrate_{}_{metric}.png", kind.name())
 }
 
+/// The grids that have rows in `rows`, in order.
+pub fn grids_in(rows: &[CellRow]) -> Vec<GridKind> {
+    let mut kinds: Vec<GridKind> = rows.iter().map(|r| r.grid).collect();
+    kinds.sort();
+    kinds.dedup();
+    kinds
+}
+
 /// A rate as a percentage with one decimal (`19.5 %`), as the calibration's tables and heat
 /// maps print it.
 pub fn rate_pct(v: f64) -> String {

@@ -4,7 +4,7 @@
 use std::fmt::Write as _;
 
 use crate::plan::STL_WORLDS;
-use crate::record::calibration::{CellRow, GridKind, png_name, rate_pct};
+use crate::record::calibration::{CellRow, GridKind, grids_in, png_name, rate_pct};
 use crate::record::dataset::Dataset;
 
 /// The calibration section: the `experiments calibrate` grids (tables and heat maps) and the
@@ -51,10 +51,7 @@ pub fn calibration_section(out: &mut String, ds: &Dataset) {
 /// per-seeds-file per-run rates.
 pub fn markdown(rows: &[CellRow]) -> String {
     let mut s = String::new();
-    let mut kinds: Vec<GridKind> = rows.iter().map(|r| r.grid).collect();
-    kinds.sort();
-    kinds.dedup();
-    for kind in kinds {
+    for kind in grids_in(rows) {
         let (ry, cx) = kind.axes();
         let _ = writeln!(
             s,

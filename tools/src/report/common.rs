@@ -1,5 +1,6 @@
-//! Helpers every section of the report shares: the trials of one Table 8 cell and the number
-//! formats of the tables (means, our confidence levels, the paper's).
+//! Helpers every section of the report (and the physics cross-check) shares: the trials of
+//! one Table 8 cell and the number formats of the tables (means, our confidence levels, the
+//! paper's).
 
 use crate::plan::{Experiment, SetId, SystemId};
 use crate::record::StlRow;
@@ -18,15 +19,20 @@ pub(super) fn cell_rows<'a>(
         .collect()
 }
 
-/// A mean for a table: no decimals from 100 up, one below, `–` for no data.
-pub(super) fn fmt_num(x: f64) -> String {
+/// A mean for a table: no decimals from 100 up, `decimals` below, `–` for no data (NaN).
+pub fn fmt_mean(x: f64, decimals: usize) -> String {
     if x.is_nan() {
         "–".into()
     } else if x.abs() >= 100.0 {
         format!("{x:.0}")
     } else {
-        format!("{x:.1}")
+        format!("{x:.decimals$}")
     }
+}
+
+/// A mean for the report's tables: [`fmt_mean`] with one decimal.
+pub(super) fn fmt_num(x: f64) -> String {
+    fmt_mean(x, 1)
 }
 
 /// Our confidence (1 − p)·100 of a t-test, bold when significant at 99 %.

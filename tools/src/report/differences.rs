@@ -312,20 +312,19 @@ fn table7_calls(ds: &Dataset, items: &mut Vec<String>) {
     }
 }
 
+/// The difference rates (%) of every trial of `sys` in experiment `e`.
+fn difference_rates(ds: &Dataset, e: Experiment, sys: SystemId) -> Vec<f64> {
+    ds.stl
+        .iter()
+        .filter(|r| r.experiment == e && r.system == sys)
+        .map(|r| 100.0 * r.difference_rate)
+        .collect()
+}
+
 /// The idiotypic difference rate, when far from the paper's ≈ 20 %.
 fn difference_rate(ds: &Dataset, e: Experiment, items: &mut Vec<String>) {
-    let sie: Vec<f64> = ds
-        .stl
-        .iter()
-        .filter(|r| r.experiment == e && r.system == SystemId::Sie)
-        .map(|r| 100.0 * r.difference_rate)
-        .collect();
-    let uie: Vec<f64> = ds
-        .stl
-        .iter()
-        .filter(|r| r.experiment == e && r.system == SystemId::Uie)
-        .map(|r| 100.0 * r.difference_rate)
-        .collect();
+    let sie = difference_rates(ds, e, SystemId::Sie);
+    let uie = difference_rates(ds, e, SystemId::Uie);
     if !sie.is_empty() && !(10.0..=30.0).contains(&mean(&sie)) {
         // Does SRL match or beat SIE (in q) in most worlds?
         let srl_wins = STL_WORLDS

@@ -8,6 +8,7 @@
 //! assembles the document (the parameters, the seeds' provenance, the verdicts, then the
 //! sections in order); each section is its own module:
 //!
+//! * [`common`] — the cells' trials and the number formats every section uses;
 //! * [`verdicts`] — H1–H4 and the rule that reaches a verdict;
 //! * `ltl` — Tables 6 and 7 (§6.1–6.3);
 //! * [`stl`] — Tables 8–10 (§6.4, §6.5), eight and nine antigens;
@@ -24,7 +25,7 @@ use crate::record::dataset::Dataset;
 
 pub mod acting;
 pub mod calibration;
-mod common;
+pub mod common;
 mod differences;
 #[cfg(test)]
 mod fixture;
