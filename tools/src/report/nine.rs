@@ -83,55 +83,100 @@ fn findings(out: &mut String, ds: &Dataset) {
         "\nThe paper's qualitative findings for nine antigens (it gives no table), each with \
          what our data says (comparisons significant at 99 %):\n"
     );
+    let ours = [eight_vs_nine_findings(ds), nine_pair_findings(ds)].concat();
+    for (f, o) in paper::NINE_ANTIGEN_FINDINGS.iter().zip(ours.iter()) {
+        let _ = writeln!(out, "* Paper: {f} — Ours: {o}");
+    }
+    let _ = writeln!(out);
+}
+
+/// How many of `cs` are significant in favour and against.
+fn sig(cs: &[Comparison]) -> String {
+    let t = Tally::of(cs);
+    format!(
+        "{} of {} significant in favour, {} against",
+        t.sig_for, t.n, t.sig_against
+    )
+}
+
+/// Nine against eight antigens for one system and set.
+fn eight_nine(
+    ds: &Dataset,
+    sys: SystemId,
+    set: SetId,
+    worlds: &[&str],
+    metrics: &[Metric],
+) -> Vec<Comparison> {
     let nine = Experiment::Nine;
-    let sig = |cs: &[Comparison]| {
-        let t = Tally::of(cs);
-        format!(
-            "{} of {} significant in favour, {} against",
-            t.sig_for, t.n, t.sig_against
-        )
-    };
-    // 8 vs 9 per system.
-    let eight_nine = |sys: SystemId, set: SetId, worlds: &[&str], metrics: &[Metric]| {
-        comparisons(
-            ds,
-            (nine, sys, set),
-            (Experiment::Stl, sys, set),
-            worlds,
-            metrics,
-        )
-    };
-    let pairs =
-        |a: SystemId, sa: SetId, b: SystemId, sb: SetId, worlds: &[&str], metrics: &[Metric]| {
-            comparisons(ds, (nine, a, sa), (nine, b, sb), worlds, metrics)
-        };
+    comparisons(
+        ds,
+        (nine, sys, set),
+        (Experiment::Stl, sys, set),
+        worlds,
+        metrics,
+    )
+}
+
+/// One system against another, both with nine antigens.
+fn nine_pair(
+    ds: &Dataset,
+    a: SystemId,
+    sa: SetId,
+    b: SystemId,
+    sb: SetId,
+    worlds: &[&str],
+    metrics: &[Metric],
+) -> Vec<Comparison> {
+    let nine = Experiment::Nine;
+    comparisons(ds, (nine, a, sa), (nine, b, sb), worlds, metrics)
+}
+
+/// Our side of the paper's first three findings: systems with nine antigens against eight.
+fn eight_vs_nine_findings(ds: &Dataset) -> Vec<String> {
     let all = Metric::ALL;
     let tq = [Metric::T, Metric::Q];
     let (n, r1) = (SetId::None, SetId::R1);
-    let ours = [
+    vec![
         format!(
             "SIE nine vs eight: {}; UIE R1 nine vs eight: {}.",
-            sig(&eight_nine(SystemId::Sie, n, &STL_WORLDS, &all)),
-            sig(&eight_nine(SystemId::Uie, r1, &STL_WORLDS, &all))
+            sig(&eight_nine(ds, SystemId::Sie, n, &STL_WORLDS, &all)),
+            sig(&eight_nine(ds, SystemId::Uie, r1, &STL_WORLDS, &all))
         ),
         format!(
             "SRL nine vs eight in world3: {}.",
-            sig(&eight_nine(SystemId::Srl, n, &["world3"], &all))
+            sig(&eight_nine(ds, SystemId::Srl, n, &["world3"], &all))
         ),
         format!(
             "URL nine vs eight, world3 ˢC: {}; pen ˢT and ˢq: {}.",
-            sig(&eight_nine(SystemId::Url, r1, &["world3"], &[Metric::C])),
-            sig(&eight_nine(SystemId::Url, r1, &["pen"], &tq))
+            sig(&eight_nine(
+                ds,
+                SystemId::Url,
+                r1,
+                &["world3"],
+                &[Metric::C]
+            )),
+            sig(&eight_nine(ds, SystemId::Url, r1, &["pen"], &tq))
         ),
+    ]
+}
+
+/// Our side of the paper's last three findings: the systems against each other with nine
+/// antigens.
+fn nine_pair_findings(ds: &Dataset) -> Vec<String> {
+    let all = Metric::ALL;
+    let tq = [Metric::T, Metric::Q];
+    let (n, r1) = (SetId::None, SetId::R1);
+    vec![
         format!(
             "SIE vs UIE R1 and URL R1 (nine), ˢT and ˢq: {}; ˢC in world3 and world4: {}.",
             sig(&[
-                pairs(SystemId::Sie, n, SystemId::Uie, r1, &STL_WORLDS, &tq),
-                pairs(SystemId::Sie, n, SystemId::Url, r1, &STL_WORLDS, &tq)
+                nine_pair(ds, SystemId::Sie, n, SystemId::Uie, r1, &STL_WORLDS, &tq),
+                nine_pair(ds, SystemId::Sie, n, SystemId::Url, r1, &STL_WORLDS, &tq)
             ]
             .concat()),
             sig(&[
-                pairs(
+                nine_pair(
+                    ds,
                     SystemId::Sie,
                     n,
                     SystemId::Uie,
@@ -139,7 +184,8 @@ fn findings(out: &mut String, ds: &Dataset) {
                     &["world3", "world4"],
                     &[Metric::C]
                 ),
-                pairs(
+                nine_pair(
+                    ds,
                     SystemId::Sie,
                     n,
                     SystemId::Url,
@@ -152,8 +198,17 @@ fn findings(out: &mut String, ds: &Dataset) {
         ),
         format!(
             "SIE vs SRL (nine): world4 ˢT and ˢq: {}; all worlds and metrics: {}.",
-            sig(&pairs(SystemId::Sie, n, SystemId::Srl, n, &["world4"], &tq)),
-            sig(&pairs(
+            sig(&nine_pair(
+                ds,
+                SystemId::Sie,
+                n,
+                SystemId::Srl,
+                n,
+                &["world4"],
+                &tq
+            )),
+            sig(&nine_pair(
+                ds,
                 SystemId::Sie,
                 n,
                 SystemId::Srl,
@@ -164,7 +219,8 @@ fn findings(out: &mut String, ds: &Dataset) {
         ),
         format!(
             "UIE R1 vs URL R1 (nine): {}.",
-            sig(&pairs(
+            sig(&nine_pair(
+                ds,
                 SystemId::Uie,
                 r1,
                 SystemId::Url,
@@ -173,9 +229,5 @@ fn findings(out: &mut String, ds: &Dataset) {
                 &all
             ))
         ),
-    ];
-    for (f, o) in paper::NINE_ANTIGEN_FINDINGS.iter().zip(ours.iter()) {
-        let _ = writeln!(out, "* Paper: {f} — Ours: {o}");
-    }
-    let _ = writeln!(out);
+    ]
 }
