@@ -3,8 +3,8 @@
 //! * [`Connector`] opens one byte stream ([`BoxStream`]) to a robot, again and again on
 //!   reconnect: [`Transport::Serial`] (a serial port, e.g. `/dev/rfcomm0` or a USB tty, raw
 //!   115200 8N1, see [`serial`]), [`Transport::Tcp`] (the e-puck2 WiFi port 1000) and
-//!   [`Transport::Loopback`] (an in-memory `tokio::io::duplex` whose far end is usually a
-//!   [`crate::virtual_robot`]).
+//!   [`Transport::Loopback`] (an in-memory `tokio::io::duplex` whose far end is usually the
+//!   virtual robot, which sits above this module).
 //! * [`impair`] wraps any stream with Bluetooth-like throttling and latency and with fault
 //!   injection (dropped or corrupted bytes, disconnects).
 //! * [`Session`] is the conversation with one robot (docs/protocols.md §5): drain, probe,
