@@ -445,6 +445,12 @@ impl DaemonConfig {
         if self.tcp_port == 0 {
             return Err(invalid("tcp_port", "0 is outside 1..=65535"));
         }
+        self.validate_values()
+    }
+
+    /// The numeric knobs: the loop period, the run caps, ρ, the heartbeat, the telemetry
+    /// size, the reconnect backoff, and the live view's address.
+    fn validate_values(&self) -> Result<(), InvalidDaemonConfig> {
         if !(10..=10_000).contains(&self.period_ms) {
             return Err(invalid(
                 "period_ms",

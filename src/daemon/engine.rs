@@ -514,24 +514,7 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
         let mut delay = self.settings.backoff_min;
         let mut failures = 0u32;
         loop {
-            let attempt = {
-                let reconnect = self.io.reconnect();
-                tokio::pin!(reconnect);
-                loop {
-                    tokio::select! {
-                        biased;
-                        c = control.recv() => match c {
-                            Some(Control::NextRun) => {
-                                tracing::info!("next-run request ignored while the link is down");
-                            }
-                            Some(Control::Shutdown) | None => return Err(Stop::Shutdown),
-                        },
-                        r = &mut reconnect => break r,
-                        () = tokio::time::sleep(Duration::from_secs(1)) => self.notifier.watchdog(),
-                    }
-                }
-            };
-            match attempt {
+            match self.reconnect_once(control).await? {
                 Ok(()) => {
                     tracing::info!("link re-established; the same network state continues");
                     self.notifier.status("running");
@@ -554,23 +537,57 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
                     tracing::warn!("reconnect failed: {e}; next try in {delay:?}");
                 }
             }
-            let deadline = Instant::now() + delay;
-            while Instant::now() < deadline {
-                let nap = (deadline - Instant::now()).min(Duration::from_secs(1));
-                tokio::select! {
-                    biased;
-                    c = control.recv() => match c {
-                        Some(Control::NextRun) => {
-                            tracing::info!("next-run request ignored while the link is down");
-                        }
-                        Some(Control::Shutdown) | None => return Err(Stop::Shutdown),
-                    },
-                    () = tokio::time::sleep(nap) => {}
-                }
-                self.notifier.watchdog();
-            }
+            self.back_off(delay, control).await?;
             delay = (delay * 2).min(self.settings.backoff_max);
         }
+    }
+
+    /// One reconnect attempt, petting the watchdog every second; a shutdown request cuts it
+    /// at once, a next-run request is ignored while the link is down.
+    async fn reconnect_once(
+        &mut self,
+        control: &mut mpsc::UnboundedReceiver<Control>,
+    ) -> Result<Result<(), LinkFault>, Stop> {
+        let reconnect = self.io.reconnect();
+        tokio::pin!(reconnect);
+        loop {
+            tokio::select! {
+                biased;
+                c = control.recv() => match c {
+                    Some(Control::NextRun) => {
+                        tracing::info!("next-run request ignored while the link is down");
+                    }
+                    Some(Control::Shutdown) | None => return Err(Stop::Shutdown),
+                },
+                r = &mut reconnect => return Ok(r),
+                () = tokio::time::sleep(Duration::from_secs(1)) => self.notifier.watchdog(),
+            }
+        }
+    }
+
+    /// Wait `delay` before the next attempt, in naps of at most a second (the watchdog is
+    /// petted after each); a shutdown request ends the wait at once.
+    async fn back_off(
+        &mut self,
+        delay: Duration,
+        control: &mut mpsc::UnboundedReceiver<Control>,
+    ) -> Result<(), Stop> {
+        let deadline = Instant::now() + delay;
+        while Instant::now() < deadline {
+            let nap = (deadline - Instant::now()).min(Duration::from_secs(1));
+            tokio::select! {
+                biased;
+                c = control.recv() => match c {
+                    Some(Control::NextRun) => {
+                        tracing::info!("next-run request ignored while the link is down");
+                    }
+                    Some(Control::Shutdown) | None => return Err(Stop::Shutdown),
+                },
+                () = tokio::time::sleep(nap) => {}
+            }
+            self.notifier.watchdog();
+        }
+        Ok(())
     }
 
     /// Send a stop (end of a run); on a fault, recover and send it again.
