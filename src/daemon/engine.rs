@@ -553,12 +553,7 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
         loop {
             tokio::select! {
                 biased;
-                c = control.recv() => match c {
-                    Some(Control::NextRun) => {
-                        tracing::info!("next-run request ignored while the link is down");
-                    }
-                    Some(Control::Shutdown) | None => return Err(Stop::Shutdown),
-                },
+                c = control.recv() => while_link_down(c)?,
                 r = &mut reconnect => return Ok(r),
                 () = tokio::time::sleep(Duration::from_secs(1)) => self.notifier.watchdog(),
             }
@@ -577,12 +572,7 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
             let nap = (deadline - Instant::now()).min(Duration::from_secs(1));
             tokio::select! {
                 biased;
-                c = control.recv() => match c {
-                    Some(Control::NextRun) => {
-                        tracing::info!("next-run request ignored while the link is down");
-                    }
-                    Some(Control::Shutdown) | None => return Err(Stop::Shutdown),
-                },
+                c = control.recv() => while_link_down(c)?,
                 () = tokio::time::sleep(nap) => {}
             }
             self.notifier.watchdog();
@@ -954,6 +944,18 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
         saved?;
         self.report.totals = self.totals.clone();
         Ok(std::mem::take(&mut self.report))
+    }
+}
+
+/// A control request while the link is down: a shutdown ends the wait, a next-run request
+/// is ignored (there is no robot to start a run with).
+fn while_link_down(c: Option<Control>) -> Result<(), Stop> {
+    match c {
+        Some(Control::NextRun) => {
+            tracing::info!("next-run request ignored while the link is down");
+            Ok(())
+        }
+        Some(Control::Shutdown) | None => Err(Stop::Shutdown),
     }
 }
 
