@@ -8,7 +8,7 @@ use rand::{Rng, RngExt};
 use serde::Serialize;
 
 use crate::body::Body;
-use crate::sim::{CONTROL_PERIOD, Sim};
+use crate::epuck::CONTROL_PERIOD;
 
 /// IR value above which something is "near" (the paper's 250, §4.1).
 pub const NEAR: u16 = 250;
@@ -150,12 +150,20 @@ pub enum DriveEnd {
     TimeUp,
 }
 
+/// A simulated body whose supervisor knows when the mission is over ([`crate::Sim`]).
+pub trait Mission {
+    /// The robot crossed the finish line this run.
+    fn finished(&self) -> bool;
+    /// The robot reached the target this run.
+    fn target_reached(&self) -> bool;
+}
+
 /// Drive the mission robot with `ctrl` in the paper's 192 ms cycle (IR every cycle, the
 /// 15×3 / 0.3 rad camera only when no obstacle is near, §4.2) for up to `limit` of
 /// simulated time, or until the finish line or target. Returns how it ended and the number
 /// of control cycles.
-pub fn drive<R: Rng + ?Sized>(
-    sim: &mut Sim,
+pub fn drive<S: Body + Mission + ?Sized, R: Rng + ?Sized>(
+    sim: &mut S,
     ctrl: &mut WanderAvoid,
     rng: &mut R,
     limit: Duration,

@@ -1,11 +1,20 @@
-//! The IR proximity model: sensor poses (ps0..ps7) and the calibrated Webots lookup tables.
+//! The IR proximity model (paper §4.1): sensor poses ps0..ps7 (Webots `E-puck.proto`), the
+//! calibrated Webots-derived lookup tables, the sensor noise and the ray casts.
 //!
 //! A reading is the table value at the ray's hit distance, linearly interpolated between
 //! rows, plus Gaussian noise with σ = (the row's relative noise, also interpolated) × value,
 //! rounded and clamped to 0..4095 (docs/algorithm.md Appendix A). Beyond the last row the
-//! last row holds (Webots behaviour).
+//! last row holds (Webots behaviour). Each sensor casts one ray (or several spread over its
+//! aperture, averaged) against the robot's neighbour list, the movable objects and the other
+//! robots; the noise is addressed by simulated time (`IrNoise`).
 
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
+
+use crate::epuck::{BODY_RADIUS, CONTACT_EPS, SUBSTEPS_PER_TICK};
+use crate::geom::{V2, ray_circle};
+use crate::scene::Scene;
 
 /// Which calibrated Webots lookup table the IR sensors use.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -243,6 +252,141 @@ pub fn gaussian(u: u32) -> f64 {
 pub fn reading(value: f64, rel_noise: f64, z: f64) -> u16 {
     // Round half up; `as` saturates, the clamp keeps the firmware's range.
     ((value + rel_noise * value * z).clamp(0.0, 4095.0) + 0.5) as u16
+}
+
+/// How far beyond the body surface an IR ray can reach (sensor radius ≤ 0.034 + 0.07 range).
+pub(crate) const IR_REACH: f64 = 0.034 + 0.07 - BODY_RADIUS;
+
+/// The sensor rays in the robot frame: `(origin, direction)` for each of ps0..ps7 and each
+/// of its `rays` rays, spread evenly over `aperture` (rad) when there is more than one.
+pub(crate) fn ray_dirs(rays: usize, aperture: f64) -> Vec<(V2, V2)> {
+    let mut dirs = Vec::with_capacity(8 * rays);
+    for pose in IR_POSES {
+        for k in 0..rays {
+            let off = if rays == 1 {
+                0.0
+            } else {
+                aperture * ((k as f64 + 0.5) / rays as f64 - 0.5)
+            };
+            dirs.push((
+                V2::new(pose.x, pose.y),
+                V2::from_angle(pose.yaw_deg.to_radians() + off),
+            ));
+        }
+    }
+    dirs
+}
+
+/// The IR noise generator of one run: 8 standard normal deviates per reading, addressed by
+/// simulated time so that reading the sensors more or less often never shifts them.
+#[derive(Debug, Clone)]
+pub(crate) struct IrNoise {
+    rng: ChaCha8Rng,
+    /// The stream of the control-tick readings; reads between ticks use the next one.
+    stream: u64,
+}
+
+impl IrNoise {
+    /// Noise from `rng` (already on the run's noise stream).
+    pub(crate) fn new(rng: ChaCha8Rng) -> IrNoise {
+        let stream = rng.get_stream();
+        IrNoise { rng, stream }
+    }
+
+    /// The deviates of a reading after `substeps` substeps: 8 words at the control tick's
+    /// slot (sequential ticks never seek) or, between ticks, at the substep's slot of a
+    /// separate stream.
+    pub(crate) fn draw(&mut self, substeps: u64) -> [f64; 8] {
+        let rng = &mut self.rng;
+        let (stream, pos) = if substeps.is_multiple_of(SUBSTEPS_PER_TICK) {
+            (self.stream, u128::from(substeps / SUBSTEPS_PER_TICK) * 8)
+        } else {
+            (self.stream + 1, u128::from(substeps) * 8)
+        };
+        if rng.get_stream() != stream {
+            rng.set_stream(stream);
+        }
+        if rng.get_word_pos() != pos {
+            rng.set_word_pos(pos);
+        }
+        let mut zs = [0.0f64; 8];
+        for z in &mut zs {
+            *z = gaussian(rng.next_u32());
+        }
+        zs
+    }
+}
+
+impl Scene {
+    /// IR readings of robot `i` (its neighbour list up to date) with the table `table`, the
+    /// rays `dirs` (`rays` per sensor, averaged) and the deviates `zs` (zeros: no noise).
+    pub(crate) fn ir(
+        &self,
+        i: usize,
+        table: IrTable,
+        dirs: &[(V2, V2)],
+        rays: usize,
+        zs: &[f64; 8],
+    ) -> [u16; 8] {
+        let range = table.range();
+        let rb = &self.robots[i];
+        let (p, h) = (rb.p, rb.h);
+        let mut out = [0u16; 8];
+        let rb = &self.robots[i];
+        let nbr: &[u32] = if rb.gap > IR_REACH { &[] } else { &rb.nbr };
+        let robots_near = self
+            .robots
+            .iter()
+            .enumerate()
+            .any(|(j, q)| j != i && (q.p - p).norm2() < (IR_REACH + 2.0 * BODY_RADIUS).powi(2));
+        let movers_near = self.movers.iter().any(|&k| {
+            self.statics[k].geom.signed_distance(p) < IR_REACH + BODY_RADIUS + CONTACT_EPS
+        });
+        if nbr.is_empty() && !robots_near && !movers_near {
+            // Nothing within reach: every sensor reads the table's last row.
+            let (v, n) = table.lookup(range);
+            for (s, z) in zs.iter().enumerate() {
+                out[s] = reading(v, n, *z);
+            }
+            return out;
+        }
+        for (s, z) in zs.iter().enumerate() {
+            let mut value = 0.0;
+            let mut rel = 0.0;
+            for k in 0..rays {
+                let (pos, dir) = dirs[s * rays + k];
+                let o = p + pos.rot(h);
+                let u = dir.rot(h);
+                let mut best = range;
+                for &k in nbr {
+                    let st = &self.statics[k as usize];
+                    if st.active
+                        && let Some(t) = st.geom.ray(o, u, best)
+                    {
+                        best = t;
+                    }
+                }
+                for &k in &self.movers {
+                    if let Some(t) = self.statics[k].geom.ray(o, u, best) {
+                        best = t;
+                    }
+                }
+                for (j, q) in self.robots.iter().enumerate() {
+                    if j != i
+                        && let Some(t) = ray_circle(o, u, q.p, BODY_RADIUS)
+                    {
+                        best = best.min(t);
+                    }
+                }
+                let (v, n) = table.lookup(best);
+                value += v;
+                rel += n;
+            }
+            let inv = 1.0 / rays as f64;
+            out[s] = reading(value * inv, rel * inv, *z);
+        }
+        out
+    }
 }
 
 #[cfg(test)]

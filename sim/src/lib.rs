@@ -88,19 +88,30 @@
 //! IR every 192 ms, the 15×3 camera whenever no obstacle is near, one thread): 148,000–170,000×
 //! real time per core, ≈ 1.1–1.2 µs and ≈ 9,300 instructions per 192 ms control cycle.
 
+// The modules from the bottom up: each uses only modules listed before it (the file-level
+// import graph has no circle). `sim` is the stepper on top; `render` draws a `Sim`.
 pub mod body;
+mod camera;
+pub mod config;
+mod contacts;
 pub mod controller;
+pub mod epuck;
 pub mod geom;
 pub mod ir;
+mod kinematics;
 pub mod physics;
+mod rapier_step;
 pub mod render;
+mod scene;
 pub mod sim;
+pub mod supervisor;
 pub mod world;
 
 pub use body::Body;
+pub use config::SimConfig;
+pub use epuck::{CONTROL_PERIOD, Pose, SUBSTEP, SpeedUnit};
 pub use ir::IrTable;
 pub use physics::Physics;
-pub use sim::{
-    CONTROL_PERIOD, Pose, SUBSTEP, Sim, SimConfig, SpeedUnit, SupervisorStatus, Trajectory,
-};
+pub use sim::Sim;
+pub use supervisor::{SupervisorStatus, Trajectory};
 pub use world::{BUILTIN_NAMES, World, WorldError};

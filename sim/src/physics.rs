@@ -1,7 +1,7 @@
 //! The physics backends: [`Physics::Kinematic`] (the default: exact arcs and push-out, in
-//! `sim.rs`) and [`Physics::Rapier`] (rigid-body dynamics on rapier2d, this module).
+//! `kinematics.rs` and `contacts.rs`) and [`Physics::Rapier`] (rigid-body dynamics on rapier2d, this module).
 //!
-//! Both backends sit behind the one [`crate::Sim`]: the backend only decides where the bodies
+//! Both backends sit behind the one `Sim` (the crate's stepper): the backend only decides where the bodies
 //! go in each 24 ms substep. Everything that reads the world — the IR and camera rays, the
 //! supervisor's contacts, doors, finish line and target — runs the same closed-form code over
 //! the poses the backend produced. One sensor code path means a difference between the
@@ -30,7 +30,8 @@
 //!   every movable object is at rest) cannot produce a contact, so the solver has nothing to
 //!   do: the robots are moved by their velocities directly (on the exact arc when the wheels
 //!   have grip, which is what rapier's integrator would also produce up to f32 rounding), and
-//!   rapier is not stepped. [`crate::SimConfig::rapier_free_flight`] = `false` steps rapier
+//!   rapier is not stepped (the substep itself is in `rapier_step.rs`). The configuration's
+//! `rapier_free_flight = false` steps rapier
 //!   every substep (the reference; `bench sim` reports both).
 //!
 //! rapier's parameters: gravity 0 (top view), dt = 24 ms, the default `length_unit` (1 m: its

@@ -9,8 +9,10 @@
 
 use image::{Rgb, RgbImage};
 
+use crate::epuck::BODY_RADIUS;
 use crate::geom::{Geom, V2};
-use crate::sim::{BODY_RADIUS, Sim, StaticKind};
+use crate::scene::StaticKind;
+use crate::sim::Sim;
 
 /// Picture options.
 #[derive(Debug, Clone, Copy, PartialEq)]

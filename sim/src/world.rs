@@ -942,7 +942,7 @@ impl World {
         if let Some(p) = self.robot.at {
             let p = V2::from_arr(p);
             for (name, g) in self.fixed_solids() {
-                if g.signed_distance(p) < crate::sim::BODY_RADIUS {
+                if g.signed_distance(p) < crate::epuck::BODY_RADIUS {
                     return bad(
                         "robot.at".into(),
                         format!("{:?}: the robot would overlap {name}", [p.x, p.y]),
