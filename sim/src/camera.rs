@@ -108,6 +108,11 @@ impl Camera {
                     break;
                 }
                 let s = &scene.statics[k as usize];
+                // A column whose line passes beside the shape's bounding circle cannot hit
+                // it (conservative by a nanometre, so the hits are the same).
+                if (s.bc - o).cross(u).abs() > s.br + 1e-9 {
+                    continue;
+                }
                 if let Some(t) = s.geom.ray(o, u, best) {
                     best = t;
                     hit = Some((s.colour565, s.height));

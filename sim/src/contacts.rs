@@ -15,6 +15,9 @@ pub(crate) const PEN_TOL: f64 = 1e-9;
 const NBR_MARGIN: f64 = 0.1;
 /// Radius around the robot centre that the IR and contacts can reach (m).
 const NBR_REACH: f64 = 0.11;
+/// Margin (m) of the bounding-circle shortcuts: they skip a shape only when it is clear by
+/// far more than rounding, so the results are those of testing every shape.
+const SKIN: f64 = 1e-9;
 /// The cap on a robot's gap bound: shapes beyond the neighbour list are at least this far.
 pub(crate) const GAP_CAP: f64 = NBR_REACH - BODY_RADIUS;
 
@@ -57,6 +60,11 @@ impl Scene {
             for &k in nbr {
                 let s = &self.statics[k as usize];
                 if !s.active {
+                    continue;
+                }
+                // Beyond its bounding circle by more than the radius, a shape cannot push.
+                let clear = s.br + r + SKIN;
+                if (s.bc - p).norm2() > clear * clear {
                     continue;
                 }
                 let (q, inside) = s.geom.closest(p);
@@ -111,7 +119,9 @@ impl Scene {
         let mut best = GAP_CAP;
         for &k in &self.robots[i].nbr {
             let s = &self.statics[k as usize];
-            if s.active {
+            // A shape whose bounding circle is farther than the best gap cannot lower it.
+            let clear = best + BODY_RADIUS + s.br + SKIN;
+            if s.active && (s.bc - p).norm2() <= clear * clear {
                 best = best.min(s.geom.signed_distance(p) - BODY_RADIUS);
             }
         }

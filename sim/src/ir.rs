@@ -254,8 +254,12 @@ pub fn reading(value: f64, rel_noise: f64, z: f64) -> u16 {
     ((value + rel_noise * value * z).clamp(0.0, 4095.0) + 0.5) as u16
 }
 
+/// No IR sensor sits farther than this from the robot's centre (m; ps3/ps4 at 33.5 mm).
+const IR_ORIGIN_RADIUS: f64 = 0.034;
 /// How far beyond the body surface an IR ray can reach (sensor radius ≤ 0.034 + 0.07 range).
-pub(crate) const IR_REACH: f64 = 0.034 + 0.07 - BODY_RADIUS;
+pub(crate) const IR_REACH: f64 = IR_ORIGIN_RADIUS + 0.07 - BODY_RADIUS;
+/// Neighbour lists up to this long are filtered to the shapes in reach before the rays.
+const NEAR_CAP: usize = 32;
 
 /// The sensor rays in the robot frame: `(origin, direction)` for each of ps0..ps7 and each
 /// of its `rays` rays, spread evenly over `aperture` (rad) when there is more than one.
@@ -342,7 +346,32 @@ impl Scene {
         let movers_near = self.movers.iter().any(|&k| {
             self.statics[k].geom.signed_distance(p) < IR_REACH + BODY_RADIUS + CONTACT_EPS
         });
-        if nbr.is_empty() && !robots_near && !movers_near {
+        // Only shapes within the sensor ring's radius plus the range of the centre can be
+        // hit (a conservative test: any other shape's rays return nothing), so the rays need
+        // not test the rest of the neighbour list.
+        let reach = IR_ORIGIN_RADIUS + range + 1e-6;
+        let mut near = [0u32; NEAR_CAP];
+        let mut n_near = 0;
+        let listed = !nbr.is_empty();
+        let nbr: &[u32] = if nbr.len() <= NEAR_CAP {
+            for &k in nbr {
+                let st = &self.statics[k as usize];
+                let bound = reach + st.br;
+                if st.active
+                    && (st.bc - p).norm2() <= bound * bound
+                    && st.geom.signed_distance(p) <= reach
+                {
+                    near[n_near] = k;
+                    n_near += 1;
+                }
+            }
+            &near[..n_near]
+        } else {
+            nbr
+        };
+        // With one ray per sensor a miss reads the last row exactly as below; with several,
+        // the average of equal values is only taken on the full path (rounding).
+        if (!listed || (rays == 1 && nbr.is_empty())) && !robots_near && !movers_near {
             // Nothing within reach: every sensor reads the table's last row.
             let (v, n) = table.lookup(range);
             for (s, z) in zs.iter().enumerate() {
@@ -371,11 +400,14 @@ impl Scene {
                         best = t;
                     }
                 }
-                for (j, q) in self.robots.iter().enumerate() {
-                    if j != i
-                        && let Some(t) = ray_circle(o, u, q.p, BODY_RADIUS)
-                    {
-                        best = best.min(t);
+                // A robot beyond `robots_near`'s distance is hit, if at all, beyond the range.
+                if robots_near {
+                    for (j, q) in self.robots.iter().enumerate() {
+                        if j != i
+                            && let Some(t) = ray_circle(o, u, q.p, BODY_RADIUS)
+                        {
+                            best = best.min(t);
+                        }
                     }
                 }
                 let (v, n) = table.lookup(best);
@@ -392,6 +424,18 @@ impl Scene {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The reach tests assume every sensor within `IR_ORIGIN_RADIUS` of the centre and the
+    /// tables' range 7 cm.
+    #[test]
+    fn sensors_lie_within_the_origin_radius() {
+        for pose in IR_POSES {
+            assert!(pose.x.hypot(pose.y) < IR_ORIGIN_RADIUS, "{pose:?}");
+        }
+        for table in [IrTable::Old, IrTable::New] {
+            assert_eq!(table.range(), 0.07);
+        }
+    }
 
     #[test]
     fn table_rows_and_thresholds() {
