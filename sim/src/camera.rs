@@ -20,6 +20,8 @@ pub(crate) struct Camera {
     rows: (u16, u16, u32, Vec<(f64, f64)>),
     /// Candidate shapes `(lower bound on the distance, static index)`.
     cand: Vec<(f64, u32)>,
+    /// `(fov bits, left edge, right edge)`: the view wedge's edges as unit vectors.
+    edges: (Option<u32>, V2, V2),
 }
 
 impl Camera {
@@ -62,8 +64,15 @@ impl Camera {
         let mut cand = std::mem::take(&mut self.cand);
         cand.clear();
         let wedge = half < 1.5;
-        let nl = V2::from_angle(half).rot(h).perp(); // inward normal of the left edge is -perp
-        let nr = V2::from_angle(-half).rot(h).perp();
+        if self.edges.0 != Some(fov.to_bits()) {
+            self.edges = (
+                Some(fov.to_bits()),
+                V2::from_angle(half),
+                V2::from_angle(-half),
+            );
+        }
+        let nl = self.edges.1.rot(h).perp(); // inward normal of the left edge is -perp
+        let nr = self.edges.2.rot(h).perp();
         for (k, s) in scene.statics.iter().enumerate() {
             if !(s.visible && s.active) {
                 continue;

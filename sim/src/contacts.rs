@@ -18,6 +18,8 @@ const NBR_REACH: f64 = 0.11;
 /// Margin (m) of the bounding-circle shortcuts: they skip a shape only when it is clear by
 /// far more than rounding, so the results are those of testing every shape.
 const SKIN: f64 = 1e-9;
+/// Squared centre distance beyond which two robots certainly do not overlap.
+const APART2: f64 = (2.0 * BODY_RADIUS) * (2.0 * BODY_RADIUS) * (1.0 + 1e-6);
 /// The cap on a robot's gap bound: shapes beyond the neighbour list are at least this far.
 pub(crate) const GAP_CAP: f64 = NBR_REACH - BODY_RADIUS;
 
@@ -96,7 +98,12 @@ impl Scene {
                     continue;
                 }
                 let d = p - o.p;
-                let dist = d.norm();
+                let n2 = d.norm2();
+                // Clearly apart (by far more than rounding): no push, no square root.
+                if n2 > APART2 {
+                    continue;
+                }
+                let dist = n2.sqrt();
                 if dist < 2.0 * r - PEN_TOL {
                     if dist == 0.0 {
                         return None;
@@ -128,16 +135,15 @@ impl Scene {
         self.robots[i].gap = best;
     }
 
-    /// Gap between robot `i` and the nearest other robot.
-    pub(crate) fn robot_gap(&self, i: usize) -> f64 {
+    /// Does robot `i` touch another robot (a gap between the bodies at or below `eps`)?
+    pub(crate) fn robot_touches(&self, i: usize, eps: f64) -> bool {
         let p = self.robots[i].p;
-        let mut best = f64::INFINITY;
-        for (j, o) in self.robots.iter().enumerate() {
-            if j != i {
-                best = best.min((o.p - p).norm() - 2.0 * BODY_RADIUS);
-            }
-        }
-        best
+        // Beyond this centre distance (by far more than rounding), no need for the root.
+        let far = (2.0 * BODY_RADIUS + eps) * (1.0 + 1e-6);
+        self.robots.iter().enumerate().any(|(j, o)| {
+            let n2 = (o.p - p).norm2();
+            j != i && n2 <= far * far && n2.sqrt() - 2.0 * BODY_RADIUS <= eps
+        })
     }
 
     /// One kinematic substep of robot `i`: along its arc, then pushed out of whatever it

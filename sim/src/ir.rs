@@ -288,13 +288,20 @@ pub(crate) struct IrNoise {
     rng: ChaCha8Rng,
     /// The stream of the control-tick readings; reads between ticks use the next one.
     stream: u64,
+    /// Where the generator stands after the last draw `(stream, word)`, so that sequential
+    /// draws need not ask it.
+    at: Option<(u64, u128)>,
 }
 
 impl IrNoise {
     /// Noise from `rng` (already on the run's noise stream).
     pub(crate) fn new(rng: ChaCha8Rng) -> IrNoise {
         let stream = rng.get_stream();
-        IrNoise { rng, stream }
+        IrNoise {
+            rng,
+            stream,
+            at: None,
+        }
     }
 
     /// The deviates of a reading after `substeps` substeps: 8 words at the control tick's
@@ -307,16 +314,19 @@ impl IrNoise {
         } else {
             (self.stream + 1, u128::from(substeps) * 8)
         };
-        if rng.get_stream() != stream {
-            rng.set_stream(stream);
-        }
-        if rng.get_word_pos() != pos {
-            rng.set_word_pos(pos);
+        if self.at != Some((stream, pos)) {
+            if rng.get_stream() != stream {
+                rng.set_stream(stream);
+            }
+            if rng.get_word_pos() != pos {
+                rng.set_word_pos(pos);
+            }
         }
         let mut zs = [0.0f64; 8];
         for z in &mut zs {
             *z = gaussian(rng.next_u32());
         }
+        self.at = Some((stream, pos + 8));
         zs
     }
 }

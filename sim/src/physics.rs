@@ -31,8 +31,8 @@
 //!   do: the robots are moved by their velocities directly (on the exact arc when the wheels
 //!   have grip, which is what rapier's integrator would also produce up to f32 rounding), and
 //!   rapier is not stepped (the substep itself is in `rapier_step.rs`). The configuration's
-//! `rapier_free_flight = false` steps rapier
-//!   every substep (the reference; `bench sim` reports both).
+//!   `rapier_free_flight = false` steps rapier every substep (the reference; `bench sim`
+//!   reports both).
 //!
 //! rapier's parameters: gravity 0 (top view), dt = 24 ms, the default `length_unit` (1 m: its
 //! 2 cm prediction distance exceeds the 3.4 mm a robot moves per substep at 1100 steps/s,

@@ -416,7 +416,7 @@ impl Sim {
             self.scene.recompute_gap(0);
         }
         let touching = self.scene.robots[0].gap <= CONTACT_EPS
-            || self.scene.robot_gap(0) <= CONTACT_EPS
+            || self.scene.robot_touches(0, CONTACT_EPS)
             || self.scene.mover_gap(p) <= CONTACT_EPS;
         self.sup.contact(touching, p);
         // Rooms and doors.
