@@ -9,7 +9,9 @@ use std::hash::{Hash, Hasher};
 use std::time::Duration;
 
 use epuck_sim::controller::{WanderAvoid, blue_offset};
-use epuck_sim::{BUILTIN_NAMES, Body, CONTROL_PERIOD, Physics, Sim, SimConfig, World};
+use epuck_sim::{
+    BUILTIN_NAMES, Body, CONTROL_PERIOD, IrTable, Physics, Sim, SimConfig, SpeedUnit, World,
+};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
@@ -17,14 +19,32 @@ fn main() {
     let mut all = DefaultHasher::new();
     for name in BUILTIN_NAMES {
         let world = World::builtin(name).expect("built-in world");
-        for physics in [Physics::Kinematic, Physics::Rapier] {
+        // The defaults on both backends, and a configuration with every other knob turned:
+        // three rays per IR sensor, the new table, the Webots unit, the e-puck2's limit.
+        let variants = [
+            ("kinematic", SimConfig::default()),
+            (
+                "rapier",
+                SimConfig {
+                    physics: Physics::Rapier,
+                    ..SimConfig::default()
+                },
+            ),
+            (
+                "kinematic-3rays-new-webots-epuck2",
+                SimConfig {
+                    ir_rays: 3,
+                    ir_table: IrTable::New,
+                    speed_unit: SpeedUnit::Webots,
+                    ..SimConfig::epuck2()
+                },
+            ),
+        ];
+        for (label, cfg) in variants {
+            let physics = cfg.physics;
             let mut h = DefaultHasher::new();
             let runs = if physics == Physics::Rapier { 2 } else { 12 };
             for seed in [1u64, 7, 42] {
-                let cfg = SimConfig {
-                    physics,
-                    ..SimConfig::default()
-                };
                 let mut sim = Sim::with_config(&world, seed, cfg);
                 let mut rng = ChaCha8Rng::seed_from_u64(seed + 100);
                 for run in 0..runs {
@@ -64,7 +84,7 @@ fn main() {
             }
             let v = h.finish();
             v.hash(&mut all);
-            println!("{name} {physics:?} {v:016x}");
+            println!("{name} {label} {v:016x}");
         }
     }
     println!("all {:016x}", all.finish());
