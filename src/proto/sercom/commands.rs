@@ -1,4 +1,4 @@
-//! The advanced-sercom / asercom2 command set, shared by the PC side ([`super::codec`]) and
+//! The advanced-sercom / asercom2 command set, shared by the PC side (the codec) and
 //! the robot-side parser model: command bytes, each command's argument and reply lengths per
 //! robot generation, the image buffers and the stop (docs/protocols.md §1.2–1.6, §2.2).
 
