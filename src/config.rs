@@ -36,6 +36,8 @@ pub struct Config {
     /// The simulator (`--transport sim`, `experiments`): physics backend (`physics =
     /// "kinematic" | "rapier"`, docs/physics.md), IR and camera models. Every key defaulted.
     pub sim: epuck_sim::SimConfig,
+    /// The ROS 2 node (`--ros2`, docs/ros2.md): off by default.
+    pub ros2: crate::daemon::config::Ros2Config,
 }
 
 /// A configuration that cannot be read, parsed or validated. One line, naming the file and
@@ -129,6 +131,7 @@ impl Config {
         self.ais.validate()?;
         self.hdc.validate()?;
         self.sim.validate()?;
+        self.ros2.validate()?;
         Ok(())
     }
 

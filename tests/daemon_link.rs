@@ -122,7 +122,7 @@ async fn settle() {
 fn readings(pilot: &AnyPilot) -> u64 {
     match pilot {
         AnyPilot::Ais(p) => p.controller().network().counters().readings,
-        AnyPilot::Hdc(_) => 0,
+        AnyPilot::Hdc(_) | AnyPilot::Teleop(_) => 0,
     }
 }
 

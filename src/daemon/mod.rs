@@ -22,6 +22,7 @@ pub mod signals;
 pub mod sim_arena;
 pub mod state;
 pub mod telemetry;
+pub mod teleop;
 
 pub use config::{DaemonConfig, Endpoint, Pace, SystemKind, TransportKind};
 pub use engine::{

@@ -13,6 +13,7 @@ use crate::seeds::{SeedsError, SeedsFile};
 
 use super::config::SystemKind;
 use super::io::{Pilot, PilotStep};
+use super::teleop::{CmdVelSlot, TeleopPilot};
 
 /// Why a controller could not be built.
 #[derive(Debug, thiserror::Error)]
@@ -176,6 +177,8 @@ pub enum AnyPilot {
     Ais(AisPilot),
     /// The hand-designed controller.
     Hdc(HdcPilot),
+    /// `--system teleop`: follows ROS 2 `cmd_vel`.
+    Teleop(TeleopPilot),
 }
 
 impl AnyPilot {
@@ -188,6 +191,17 @@ impl AnyPilot {
     ) -> Result<AnyPilot, PilotError> {
         let sys = match system {
             SystemKind::Hdc => return Ok(AnyPilot::Hdc(HdcPilot::new(cfg, seed))),
+            SystemKind::Teleop => {
+                let d = &cfg.daemon;
+                let model = d
+                    .endpoint()
+                    .map_or(d.robot.unwrap_or_default(), |e| d.robot_model(&e));
+                return Ok(AnyPilot::Teleop(TeleopPilot::new(
+                    CmdVelSlot::new(),
+                    model,
+                    std::time::Duration::from_secs_f64(cfg.ros2.cmd_vel_timeout_s),
+                )));
+            }
             SystemKind::Sie => System::Sie,
             SystemKind::Srl => System::Srl,
             SystemKind::Uie => System::Uie,
@@ -211,10 +225,19 @@ impl AnyPilot {
         Ok(AnyPilot::Ais(AisPilot::new(ctl, cfg.ais.clone())))
     }
 
+    /// The `cmd_vel` slot of the teleoperation pilot (`None` for the other controllers).
+    pub fn cmd_vel_slot(&self) -> Option<CmdVelSlot> {
+        match self {
+            AnyPilot::Teleop(p) => Some(p.slot().clone()),
+            _ => None,
+        }
+    }
+
     fn inner(&mut self) -> &mut dyn Pilot {
         match self {
             AnyPilot::Ais(p) => p,
             AnyPilot::Hdc(p) => p,
+            AnyPilot::Teleop(p) => p,
         }
     }
 
@@ -222,6 +245,7 @@ impl AnyPilot {
         match self {
             AnyPilot::Ais(p) => p,
             AnyPilot::Hdc(p) => p,
+            AnyPilot::Teleop(p) => p,
         }
     }
 }
