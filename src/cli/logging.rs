@@ -69,11 +69,30 @@ where
     }
 }
 
-/// Install the subscriber: `RUST_LOG` filter (default `info`), stderr, journal priorities
-/// when `JOURNAL_STREAM` is set.
+/// The filter directives for `RUST_LOG` (default `info`): the DDS stack of the ROS 2 node
+/// (`rustdds`, `ros2_client`) logs every discovery event at INFO, so it is held to WARN
+/// unless `RUST_LOG` names it.
+pub fn directives(rust_log: Option<&str>) -> String {
+    let mut d = rust_log
+        .map(str::trim)
+        .filter(|s| !s.is_empty())
+        .unwrap_or("info")
+        .to_owned();
+    for quiet in ["rustdds", "ros2_client"] {
+        if !d.contains(quiet) {
+            d.push_str(&format!(",{quiet}=warn"));
+        }
+    }
+    d
+}
+
+/// Install the subscriber: `RUST_LOG` filter (see [`directives`]), stderr, journal
+/// priorities when `JOURNAL_STREAM` is set.
 pub fn init() {
     use tracing_subscriber::EnvFilter;
-    let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("info"));
+    let rust_log = std::env::var("RUST_LOG").ok();
+    let filter = EnvFilter::try_new(directives(rust_log.as_deref()))
+        .unwrap_or_else(|_| EnvFilter::new(directives(None)));
     let builder = tracing_subscriber::fmt()
         .with_env_filter(filter)
         .with_writer(std::io::stderr)

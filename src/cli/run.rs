@@ -1,8 +1,9 @@
 //! The default command: the daemon.
 //!
 //! `epuckd [--config FILE] [--robot epuck1|epuck2] [--port PATH | --host HOST[:PORT] |
-//! --transport sim] [--seeds FILE] [--system sie|srl|uie|url|hdc] [--world NAME|FILE]
-//! [--seed N] [--telemetry FILE|-] [--state FILE] [--runs N] [--fast | --speed X]`
+//! --transport sim] [--seeds FILE] [--system sie|srl|uie|url|hdc|teleop] [--world NAME|FILE]
+//! [--seed N] [--telemetry FILE|-] [--state FILE] [--runs N] [--fast | --speed X]
+//! [--ros2 [--ros-namespace NS]]`
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -53,6 +54,8 @@ pub enum SystemArg {
     Url,
     /// Hand-designed controller.
     Hdc,
+    /// No controller: follow ROS 2 cmd_vel (needs --ros2).
+    Teleop,
 }
 
 /// The config file and the robot to talk to: the flags the daemon and `epuckd check` share
@@ -121,6 +124,14 @@ pub struct Args {
     /// loopback (no authentication).
     #[arg(long, value_name = "[IP:]PORT")]
     pub foxglove: Option<String>,
+    /// Start the ROS 2 node (topics ps0..7, image_raw, odom, tf, ais/*, ...; docs/ros2.md).
+    /// The DDS domain is ROS_DOMAIN_ID; ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST keeps it on
+    /// this machine.
+    #[arg(long)]
+    pub ros2: bool,
+    /// The ROS 2 node's namespace, e.g. /epuck1 (default /).
+    #[arg(long, value_name = "NS")]
+    pub ros_namespace: Option<String>,
 }
 
 /// A fully resolved daemon configuration and where it came from.
@@ -225,6 +236,7 @@ pub fn resolve(args: &Args) -> anyhow::Result<Resolved> {
             SystemArg::Uie => SystemKind::Uie,
             SystemArg::Url => SystemKind::Url,
             SystemArg::Hdc => SystemKind::Hdc,
+            SystemArg::Teleop => SystemKind::Teleop,
         };
     }
     if let Some(w) = &args.world {
@@ -256,6 +268,14 @@ pub fn resolve(args: &Args) -> anyhow::Result<Resolved> {
         d.speed = Some(x);
         d.fast = false;
     }
+    if args.ros2 {
+        cfg.ros2.enabled = true;
+    }
+    if let Some(ns) = &args.ros_namespace {
+        cfg.ros2.namespace = ns.clone();
+        dconf::check_namespace(ns).map_err(|m| anyhow!("--ros-namespace: {m}"))?;
+    }
+    let d = &mut cfg.daemon;
     if let Err(e) = d.validate() {
         let origin = match (cli_flag(args, e.field), &file) {
             (Some(flag), _) => format!("{flag}: {}", e.message),

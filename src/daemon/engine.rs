@@ -318,6 +318,8 @@ pub struct Daemon<P, R> {
     report: Report,
     telemetry_failed: bool,
     observer: Option<Observer>,
+    #[cfg(feature = "ros2")]
+    ros2: Option<crate::observe::ros2::Ros2Node>,
     heartbeat: Heartbeat,
     clock: SessionClock,
 }
@@ -346,6 +348,8 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
             report: Report::default(),
             telemetry_failed: false,
             observer: None,
+            #[cfg(feature = "ros2")]
+            ros2: None,
             heartbeat: Heartbeat::new(None),
             clock: SessionClock::start(),
         }
@@ -358,6 +362,13 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
         }
         self.observer = observer;
         self.heartbeat = heartbeat;
+        self
+    }
+
+    /// Add the ROS 2 node (`--ros2`): one more observer, fed where the others are.
+    #[cfg(feature = "ros2")]
+    pub fn with_ros2(mut self, node: Option<crate::observe::ros2::Ros2Node>) -> Self {
+        self.ros2 = node;
         self
     }
 
@@ -435,7 +446,14 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
         run_start: Instant,
     ) -> Result<Option<Outcome>, LinkFault> {
         let woke = Instant::now();
-        let req = self.pilot.plan();
+        #[cfg_attr(not(feature = "ros2"), allow(unused_mut))]
+        let mut req = self.pilot.plan();
+        // The ROS 2 node publishes odometry and ambient light: read them every cycle.
+        #[cfg(feature = "ros2")]
+        if self.ros2.is_some() {
+            req.steps = true;
+            req.ambient = true;
+        }
         let mut frame = self.io.sense(req).await?;
         let sensed = Instant::now();
         let mut camera_ms = None;
@@ -479,6 +497,10 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
         step: &super::io::PilotStep,
         timings: ExchangeTimings,
     ) {
+        #[cfg(feature = "ros2")]
+        let ros2_matrices = self.ros2.as_ref().is_some_and(|r| r.wants_matrices());
+        #[cfg(not(feature = "ros2"))]
+        let ros2_matrices = false;
         let watching = self.telemetry.is_on() || self.observer.is_some();
         let pose = match &self.starts {
             RunStarts::Automatic(arena) if watching => arena.pose(),
@@ -486,6 +508,7 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
         };
         let matrices = match &self.observer {
             Some(o) if o.wants_matrices() => self.pilot.matrices(),
+            _ if ros2_matrices => self.pilot.matrices(),
             _ => None,
         };
         let rec = CycleRecord {
@@ -507,6 +530,15 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
         }
         if let Some(o) = self.observer.as_mut() {
             o.cycle(&rec);
+        }
+        #[cfg(feature = "ros2")]
+        if let Some(r) = self.ros2.as_mut() {
+            r.link_health(crate::observe::ros2::LinkHealth {
+                link_faults: self.report.link_faults,
+                missed_ticks: self.report.missed_ticks,
+                link_down_s: self.report.link_down.as_secs_f64(),
+            });
+            r.cycle(&rec);
         }
         if let Some(line) = self.heartbeat.observe(&rec) {
             tracing::info!("{line}");
@@ -644,6 +676,10 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
         if let Some(o) = self.observer.as_mut() {
             o.run_end(&summary);
         }
+        #[cfg(feature = "ros2")]
+        if let Some(r) = self.ros2.as_mut() {
+            r.run_end(&summary);
+        }
         self.totals.add(&summary);
         if outcome != Outcome::Interrupted {
             self.next_run = tracker.run() + 1;
@@ -667,6 +703,10 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
                 RunStarts::Manual { .. } => None,
             };
             o.run_start(self.next_run, statics);
+        }
+        #[cfg(feature = "ros2")]
+        if let Some(r) = self.ros2.as_mut() {
+            r.run_start(self.next_run, self.clock.now_ns());
         }
         (
             RunTracker::new(self.settings.limits, self.next_run),
@@ -891,6 +931,12 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
         }
         if let Some(o) = self.observer.take()
             && let Err(e) = o.close().await
+        {
+            tracing::error!("{e}");
+        }
+        #[cfg(feature = "ros2")]
+        if let Some(r) = self.ros2.take()
+            && let Err(e) = r.close().await
         {
             tracing::error!("{e}");
         }

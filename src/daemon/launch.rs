@@ -129,6 +129,9 @@ pub enum LaunchError {
     /// The recording or the live view could not start.
     #[error(transparent)]
     Observe(#[from] ObserveError),
+    /// The ROS 2 node could not start, or was asked for and is not built in.
+    #[error("{0}")]
+    Ros2(String),
     /// The loop ended with an error.
     #[error(transparent)]
     Daemon(#[from] DaemonError),
@@ -242,6 +245,25 @@ pub async fn run(
         Endpoint::Sim => {}
     }
     let pilot = AnyPilot::build(config, d.system, &d.seeds, d.seed)?;
+    if d.system == super::config::SystemKind::Teleop && !config.ros2.enabled {
+        return Err(LaunchError::Ros2(
+            "--system teleop drives the robot from ROS 2 cmd_vel: it needs --ros2".to_owned(),
+        ));
+    }
+    #[cfg(not(feature = "ros2"))]
+    if config.ros2.enabled {
+        return Err(LaunchError::Ros2(
+            "ros2: this epuckd was built without the ros2 feature (cargo build --release \
+             --features ros2)"
+                .to_owned(),
+        ));
+    }
+    #[cfg(feature = "ros2")]
+    let dds_env = if config.ros2.enabled {
+        crate::observe::ros2::DdsEnv::from_env().map_err(|e| LaunchError::Ros2(e.to_string()))?
+    } else {
+        crate::observe::ros2::DdsEnv::default()
+    };
     let resumed = match &d.state {
         Some(p) => state::load(p, d.system)?,
         None => None,
@@ -391,13 +413,33 @@ pub async fn run(
         sim_world: (endpoint == Endpoint::Sim).then(|| d.world.clone()),
     };
     let observer = Observer::start(observe).await?;
+    #[cfg(feature = "ros2")]
+    let ros2 = crate::observe::ros2::Ros2Node::start(crate::observe::ros2::Ros2Options {
+        enabled: config.ros2.enabled,
+        namespace: config.ros2.namespace.clone(),
+        env: dds_env,
+        model,
+        hardware_id: header.link.clone(),
+        sim: endpoint == Endpoint::Sim,
+        ir_table: config.sim.ir_table,
+        ir_fov_rad: config.sim.ir_aperture_rad as f32,
+        camera_fov_rad: f64::from(link.camera_fov_rad),
+        camera_xz: [config.sim.camera_x, config.sim.camera_height],
+        cmd_vel: pilot.cmd_vel_slot(),
+        matrices: pilot.matrices().is_some(),
+    })
+    .await
+    .map_err(|e| LaunchError::Ros2(e.to_string()))?;
     // The heartbeat is for a person watching a live robot: under --fast (virtual time, runs of
     // thousands of seconds in a blink) it would only flood the log.
     let heartbeat = Heartbeat::new(
         (!matches!(pace, Pace::Fast)).then(|| Duration::from_secs_f64(d.heartbeat_s)),
     );
-    let mut daemon = Daemon::new(settings, pilot, io, starts, telemetry, notifier, opts.out)
+    let daemon = Daemon::new(settings, pilot, io, starts, telemetry, notifier, opts.out)
         .with_observers(observer, heartbeat);
+    #[cfg(feature = "ros2")]
+    let daemon = daemon.with_ros2(ros2);
+    let mut daemon = daemon;
     if let Some(st) = resumed {
         let path = d.state.clone().unwrap_or_default();
         let done = st.runs_completed;

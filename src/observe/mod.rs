@@ -6,12 +6,15 @@
 //! * [`foxglove`] — [`Observer`]: MCAP recording (`--record FILE.mcap`) and the Foxglove
 //!   WebSocket live view (`--foxglove ADDR`), the same channels on both;
 //! * [`scene`] — the simulator's world, robot and wanderers as Foxglove scene entities;
-//! * [`heartbeat`] — one INFO line every N seconds, for `journalctl -f`.
+//! * [`heartbeat`] — one INFO line every N seconds, for `journalctl -f`;
+//! * `ros2` (feature `ros2`) — `Ros2Node`: the ROS 2 node (`--ros2`, docs/ros2.md).
 //!
 //! Nothing here feeds back into the controller: observers only read.
 
 pub mod foxglove;
 pub mod heartbeat;
+#[cfg(feature = "ros2")]
+pub mod ros2;
 pub mod scene;
 
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
