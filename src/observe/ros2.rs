@@ -263,8 +263,8 @@ impl Ros2Node {
         );
         if opts.cmd_vel.is_none() {
             tracing::info!(
-                "ros2: cmd_vel is not subscribed: the learning controller drives (use \
-                 --system teleop to drive from cmd_vel)"
+                "ros2: cmd_vel is not subscribed: the controller drives the robot (use \
+                 --system teleop to drive it from cmd_vel)"
             );
         }
         Ok(Some(Ros2Node {
