@@ -527,6 +527,80 @@ pub fn default_config_path() -> Option<PathBuf> {
     Some(PathBuf::from(SYSTEM_CONFIG)).filter(|p| p.is_file())
 }
 
+const fn default_cmd_vel_timeout_s() -> f64 {
+    0.5
+}
+fn default_namespace() -> String {
+    "/".to_owned()
+}
+
+/// The `[ros2]` section: the ROS 2 node (`--ros2`, docs/ros2.md). Off unless asked: no DDS
+/// traffic at all then. The DDS domain comes from `ROS_DOMAIN_ID`, localhost-only from
+/// `ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST` (or the older `ROS_LOCALHOST_ONLY=1`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Ros2Config {
+    /// Start the node (`--ros2`). Needs a binary built with the `ros2` feature.
+    pub enabled: bool,
+    /// The node's namespace (`--ros-namespace`), absolute: `/` or `/robot1`.
+    pub namespace: String,
+    /// `--system teleop`: stop the robot when no `cmd_vel` arrived for this long (s).
+    pub cmd_vel_timeout_s: f64,
+}
+
+impl Default for Ros2Config {
+    fn default() -> Self {
+        Ros2Config {
+            enabled: false,
+            namespace: default_namespace(),
+            cmd_vel_timeout_s: default_cmd_vel_timeout_s(),
+        }
+    }
+}
+
+impl Ros2Config {
+    /// One line naming the key when a value is unusable.
+    pub fn validate(&self) -> Result<(), String> {
+        check_namespace(&self.namespace).map_err(|m| format!("ros2.namespace: {m}"))?;
+        if !(self.cmd_vel_timeout_s.is_finite()
+            && self.cmd_vel_timeout_s > 0.0
+            && self.cmd_vel_timeout_s <= 60.0)
+        {
+            return Err(format!(
+                "ros2.cmd_vel_timeout_s = {} is outside its allowed interval (0, 60] s",
+                self.cmd_vel_timeout_s
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// A ROS 2 namespace: `/`, or `/` followed by `/`-separated tokens of ASCII letters, digits
+/// and `_`, each not starting with a digit, no `__`, no empty token, no trailing `/`.
+pub fn check_namespace(ns: &str) -> Result<(), String> {
+    let Some(rest) = ns.strip_prefix('/') else {
+        return Err(format!("{ns:?} must start with '/'"));
+    };
+    if rest.is_empty() {
+        return Ok(());
+    }
+    for tok in rest.split('/') {
+        let ok = tok
+            .chars()
+            .next()
+            .is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+            && tok.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
+            && !tok.contains("__");
+        if !ok {
+            return Err(format!(
+                "{ns:?}: each part must be letters, digits and '_' (not \"__\"), not start \
+                 with a digit, and not be empty"
+            ));
+        }
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -562,6 +636,22 @@ mod tests {
             e.starts_with("config x.toml:2:13: daemon.period_ms: "),
             "{e}"
         );
+    }
+
+    #[test]
+    fn ros2_section_checks_namespace_and_timeout() {
+        assert!(Ros2Config::default().validate().is_ok());
+        for ok in ["/", "/epuck1", "/lab_2/robot_a"] {
+            assert!(check_namespace(ok).is_ok(), "{ok}");
+        }
+        for bad in ["", "epuck1", "/a//b", "/a/", "/1a", "/a-b", "/a__b"] {
+            assert!(check_namespace(bad).is_err(), "{bad}");
+        }
+        let c = Ros2Config {
+            cmd_vel_timeout_s: f64::NAN,
+            ..Ros2Config::default()
+        };
+        assert!(c.validate().unwrap_err().contains("ros2.cmd_vel_timeout_s"));
     }
 
     #[test]
@@ -666,77 +756,4 @@ mod tests {
         assert_eq!(c.state, Some(PathBuf::from("/var/lib/epuckd/state.json")));
         assert_eq!(c.world, "pen");
     }
-}
-
-const fn default_cmd_vel_timeout_s() -> f64 {
-    0.5
-}
-fn default_namespace() -> String {
-    "/".to_owned()
-}
-
-/// The `[ros2]` section: the ROS 2 node (`--ros2`, docs/ros2.md). Off unless asked: no DDS
-/// traffic at all then. The DDS domain comes from `ROS_DOMAIN_ID`, localhost-only from
-/// `ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST` (or the older `ROS_LOCALHOST_ONLY=1`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct Ros2Config {
-    /// Start the node (`--ros2`). Needs a binary built with the `ros2` feature.
-    pub enabled: bool,
-    /// The node's namespace (`--ros-namespace`), absolute: `/` or `/robot1`.
-    pub namespace: String,
-    /// `--system teleop`: stop the robot when no `cmd_vel` arrived for this long (s).
-    pub cmd_vel_timeout_s: f64,
-}
-
-impl Default for Ros2Config {
-    fn default() -> Self {
-        Ros2Config {
-            enabled: false,
-            namespace: default_namespace(),
-            cmd_vel_timeout_s: default_cmd_vel_timeout_s(),
-        }
-    }
-}
-
-impl Ros2Config {
-    /// One line naming the key when a value is unusable.
-    pub fn validate(&self) -> Result<(), String> {
-        check_namespace(&self.namespace).map_err(|m| format!("ros2.namespace: {m}"))?;
-        if !(self.cmd_vel_timeout_s.is_finite()
-            && self.cmd_vel_timeout_s > 0.0
-            && self.cmd_vel_timeout_s <= 60.0)
-        {
-            return Err(format!(
-                "ros2.cmd_vel_timeout_s = {} is outside its allowed interval (0, 60] s",
-                self.cmd_vel_timeout_s
-            ));
-        }
-        Ok(())
-    }
-}
-
-/// A ROS 2 namespace: `/`, or `/` followed by `/`-separated tokens of ASCII letters, digits
-/// and `_`, each not starting with a digit, no empty token, no trailing `/`.
-pub fn check_namespace(ns: &str) -> Result<(), String> {
-    let Some(rest) = ns.strip_prefix('/') else {
-        return Err(format!("{ns:?} must start with '/'"));
-    };
-    if rest.is_empty() {
-        return Ok(());
-    }
-    for tok in rest.split('/') {
-        let ok = tok
-            .chars()
-            .next()
-            .is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
-            && tok.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
-        if !ok {
-            return Err(format!(
-                "{ns:?}: each part must be letters, digits and '_', not start with a digit, \
-                 and not be empty"
-            ));
-        }
-    }
-    Ok(())
 }

@@ -195,6 +195,7 @@ pub struct Ros2Node {
     sim: bool,
     matrices: bool,
     hardware_id: String,
+    model: RobotModel,
     /// Simulated time of the runs before the current one.
     sim_offset: Duration,
     /// The current run's time, last seen.
@@ -273,6 +274,7 @@ impl Ros2Node {
             sim: opts.sim,
             matrices: opts.matrices,
             hardware_id: opts.hardware_id,
+            model: opts.model,
             sim_offset: Duration::ZERO,
             run_time: Duration::ZERO,
             dropped: 0,
@@ -396,6 +398,14 @@ impl Ros2Node {
                 message: message.to_owned(),
                 hardware_id: self.hardware_id.clone(),
                 values: vec![
+                    kv(
+                        "robot",
+                        match self.model {
+                            RobotModel::Epuck1 => "e-puck1",
+                            RobotModel::Epuck2 => "e-puck2",
+                        }
+                        .to_owned(),
+                    ),
                     kv("run", rec.run.to_string()),
                     kv("cycle", rec.cycle.to_string()),
                     kv("latency_ms", finite(rec.timings.latency_ms)),
@@ -792,7 +802,13 @@ fn build_node(opts: &Ros2Options) -> Result<NodeParts, Ros2Error> {
     let name = NodeName::new(&opts.namespace, "epuckd")
         .map_err(|e| Ros2Error::Namespace(format!("{:?}: {e:?}", opts.namespace)))?;
     let mut node = ctx
-        .new_node(name, NodeOptions::new().enable_rosout(false))
+        .new_node(
+            name,
+            // Nothing flows back into the loop but cmd_vel: no parameter services, no rosout.
+            NodeOptions::new()
+                .enable_rosout(false)
+                .start_parameter_services(false),
+        )
         .map_err(|e| start_err("node", e))?;
     fn publisher<M: Serialize>(
         node: &mut ros2_client::Node,
