@@ -23,6 +23,7 @@ pub mod paper;
 pub mod rl;
 pub mod runs;
 pub mod seeds;
+pub mod teleop;
 pub mod trial;
 pub(crate) mod validate;
 

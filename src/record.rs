@@ -83,6 +83,17 @@ pub struct ExchangeTimings {
     pub late_ms: f64,
 }
 
+/// The link's health over the session so far (every sink can show it; ROS 2 `diagnostics`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct LinkCounters {
+    /// Link faults (each followed by a resync or reconnect).
+    pub link_faults: u32,
+    /// Control deadlines missed.
+    pub missed_ticks: u64,
+    /// Time the link was down, s.
+    pub link_down_s: f64,
+}
+
 /// One control cycle, as every observer sees it.
 #[derive(Debug, Clone, Copy)]
 pub struct CycleRecord<'a> {
@@ -107,6 +118,8 @@ pub struct CycleRecord<'a> {
     pub timings: ExchangeTimings,
     /// Simulator ground truth (robot and wanderer poses), when on the simulator.
     pub pose: Option<&'a ArenaPose>,
+    /// The link's health over the session so far.
+    pub link: LinkCounters,
 }
 
 /// A planar pose in the simulator's world frame: metres, heading in radians counter-clockwise
@@ -168,6 +181,11 @@ pub trait Sink: Send {
     }
     /// Whether it wants the simulator's ground truth in [`CycleRecord::pose`].
     fn wants_pose(&self) -> bool {
+        false
+    }
+    /// Whether it wants the step counters and ambient light read every cycle (odometry,
+    /// illuminance), not only when the controller asks for them.
+    fn wants_full_frame(&self) -> bool {
         false
     }
     /// A run begins.
@@ -239,6 +257,11 @@ impl Sinks {
     /// Whether any sink wants the P and C matrices.
     pub fn wants_matrices(&self) -> bool {
         self.sinks.iter().any(|e| e.sink.wants_matrices())
+    }
+
+    /// Whether any sink wants the step counters and ambient light every cycle.
+    pub fn wants_full_frame(&self) -> bool {
+        self.sinks.iter().any(|e| e.sink.wants_full_frame())
     }
 
     /// Whether any sink wants the simulator's ground truth.

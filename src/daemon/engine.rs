@@ -20,7 +20,7 @@ use super::notify::Notifier;
 use super::state::{self, LearnedState, StateError};
 use crate::frame::{SensorRequest, WheelCommand};
 use crate::observe::SessionClock;
-use crate::record::{CycleRecord, ExchangeTimings, RunEnd, RunStart, Sinks};
+use crate::record::{CycleRecord, ExchangeTimings, LinkCounters, RunEnd, RunStart, Sinks};
 use crate::runs::{CycleObservation, Outcome, RunLimits, RunSummary, RunTracker, Totals};
 
 /// Requests to the running loop, from signals (or from tests).
@@ -417,7 +417,12 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
         run_start: Instant,
     ) -> Result<Option<Outcome>, LinkFault> {
         let woke = Instant::now();
-        let req = self.pilot.plan();
+        let mut req = self.pilot.plan();
+        // A sink that publishes odometry and ambient light (ROS 2) needs them every cycle.
+        if self.sinks.wants_full_frame() {
+            req.steps = true;
+            req.ambient = true;
+        }
         let mut frame = self.io.sense(req).await?;
         let sensed = Instant::now();
         let mut camera_ms = None;
@@ -483,6 +488,11 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
             collisions: tracker.collisions(),
             timings,
             pose: pose.as_ref(),
+            link: LinkCounters {
+                link_faults: self.report.link_faults,
+                missed_ticks: self.report.missed_ticks,
+                link_down_s: self.report.link_down.as_secs_f64(),
+            },
         };
         self.sinks.cycle(&rec);
     }

@@ -130,6 +130,9 @@ pub enum LaunchError {
     /// The recording or the live view could not start.
     #[error(transparent)]
     Observe(#[from] ObserveError),
+    /// The ROS 2 node could not start, or was asked for and is not built in.
+    #[error("{0}")]
+    Ros2(String),
     /// The loop ended with an error.
     #[error(transparent)]
     Daemon(#[from] DaemonError),
@@ -216,6 +219,7 @@ pub async fn run(
     let d = &config.daemon;
     let target = check_inputs(config, &opts.link).await?;
     let (pilot, resumed) = build_pilot(config)?;
+    let dds = check_ros2(config)?;
     let runs_completed = resumed.as_ref().map_or(0, |s| s.runs_completed);
     let telemetry = open_telemetry(config, opts.reopen_on_sighup)?;
     // Run numbers continue across restarts: after the state file's, and after the last run
@@ -252,7 +256,14 @@ pub async fn run(
         io.session().and_then(|s| s.firmware()).map(str::to_owned),
         first_run,
     );
-    let (sinks, clock) = build_sinks(config, &target, &header, telemetry, &pilot).await?;
+    let parts = SinkParts {
+        target: &target,
+        header: &header,
+        link: &link,
+        pilot: &pilot,
+        dds,
+    };
+    let (sinks, clock) = build_sinks(config, parts, telemetry).await?;
     let mut daemon =
         Daemon::new(settings, pilot, io, starts, sinks, notifier, opts.out).with_clock(clock);
     if let Some(st) = resumed {
@@ -344,6 +355,38 @@ fn build_pilot(config: &Config) -> Result<(AnyPilot, Option<LearnedState>), Laun
             })?;
     }
     Ok((pilot, resumed))
+}
+
+/// What the ROS 2 node needs from the environment, read before the robot is touched.
+#[cfg(feature = "ros2")]
+type DdsSettings = crate::observe::ros2::DdsEnv;
+/// Without the `ros2` feature there is nothing to read.
+#[cfg(not(feature = "ros2"))]
+#[derive(Debug, Clone, Default)]
+struct DdsSettings;
+
+/// `--system teleop` needs the node; `--ros2` needs the feature; the DDS environment
+/// (`ROS_DOMAIN_ID`, localhost-only) must be valid. Checked before the robot is touched.
+fn check_ros2(config: &Config) -> Result<DdsSettings, LaunchError> {
+    if config.daemon.system == super::config::SystemKind::Teleop && !config.ros2.enabled {
+        return Err(LaunchError::Ros2(
+            "--system teleop drives the robot from ROS 2 cmd_vel: it needs --ros2".to_owned(),
+        ));
+    }
+    #[cfg(not(feature = "ros2"))]
+    if config.ros2.enabled {
+        return Err(LaunchError::Ros2(
+            "ros2: this epuckd was built without the ros2 feature (cargo build --release \
+             --features ros2)"
+                .to_owned(),
+        ));
+    }
+    #[cfg(feature = "ros2")]
+    if config.ros2.enabled {
+        return crate::observe::ros2::DdsEnv::from_env()
+            .map_err(|e| LaunchError::Ros2(e.to_string()));
+    }
+    Ok(Default::default())
 }
 
 /// The telemetry file (rotating), reopened on SIGHUP when asked; `None` without
@@ -482,45 +525,84 @@ fn log_start(config: &Config, target: &Target, io: &SessionIo) {
     }
 }
 
+/// What the sinks are built from, besides the configuration.
+struct SinkParts<'a> {
+    target: &'a Target,
+    header: &'a SessionHeader,
+    #[cfg_attr(not(feature = "ros2"), allow(dead_code))]
+    link: &'a LinkConfig,
+    pilot: &'a AnyPilot,
+    // The ROS 2 node's settings: only read with the `ros2` feature.
+    #[cfg_attr(not(feature = "ros2"), allow(dead_code))]
+    dds: DdsSettings,
+}
+
 /// Every sink of the session, in the order they receive a record: the telemetry file (its
-/// session header written now), the MCAP recording / Foxglove live view, the heartbeat. The
-/// clock that stamps the records is the recording's when there is one.
+/// session header written now), the MCAP recording / Foxglove live view, the ROS 2 node, the
+/// heartbeat. The clock that stamps the records is the recording's when there is one.
 async fn build_sinks(
     config: &Config,
-    target: &Target,
-    header: &SessionHeader,
+    parts: SinkParts<'_>,
     telemetry: Option<Telemetry>,
-    pilot: &AnyPilot,
 ) -> Result<(Sinks, SessionClock), LaunchError> {
     let d = &config.daemon;
     let mut sinks = Sinks::new();
     if let Some(mut t) = telemetry {
-        t.session(header).map_err(|source| LaunchError::Telemetry {
-            path: t.path().to_owned(),
-            source,
-        })?;
+        t.session(parts.header)
+            .map_err(|source| LaunchError::Telemetry {
+                path: t.path().to_owned(),
+                source,
+            })?;
         sinks.push(Box::new(t));
     }
     let observe = ObserveOptions {
         record: d.record.clone(),
         foxglove: d.foxglove_addr()?,
-        session: serde_json::to_value(header).unwrap_or_default(),
-        matrices: pilot.matrices().is_some(),
-        sim_world: (target.endpoint == Endpoint::Sim).then(|| d.world.clone()),
+        session: serde_json::to_value(parts.header).unwrap_or_default(),
+        matrices: parts.pilot.matrices().is_some(),
+        sim_world: (parts.target.endpoint == Endpoint::Sim).then(|| d.world.clone()),
     };
     let mut clock = SessionClock::start();
     if let Some(o) = Observer::start(observe).await? {
         clock = *o.clock();
         sinks.push(Box::new(o));
     }
+    #[cfg(feature = "ros2")]
+    if let Some(node) = start_ros2(config, &parts).await? {
+        sinks.push(Box::new(node));
+    }
     // The heartbeat is for a person watching a live robot: under --fast (virtual time, runs of
     // thousands of seconds in a blink) it would only flood the log.
-    if !matches!(target.pace, Pace::Fast) && d.heartbeat_s > 0.0 {
+    if !matches!(parts.target.pace, Pace::Fast) && d.heartbeat_s > 0.0 {
         sinks.push(Box::new(Heartbeat::new(Some(Duration::from_secs_f64(
             d.heartbeat_s,
         )))));
     }
     Ok((sinks, clock))
+}
+
+/// The ROS 2 node (`--ros2`), `None` when not asked for.
+#[cfg(feature = "ros2")]
+async fn start_ros2(
+    config: &Config,
+    parts: &SinkParts<'_>,
+) -> Result<Option<crate::observe::ros2::Ros2Node>, LaunchError> {
+    crate::observe::ros2::Ros2Node::start(crate::observe::ros2::Ros2Options {
+        enabled: config.ros2.enabled,
+        namespace: config.ros2.namespace.clone(),
+        env: parts.dds.clone(),
+        model: parts.target.model,
+        hardware_id: parts.header.link.clone(),
+        sim: parts.target.endpoint == Endpoint::Sim,
+        ir_table: config.sim.ir_table,
+        ir_fov_rad: config.sim.ir_aperture_rad as f32,
+        camera_fov_rad: f64::from(parts.link.camera_fov_rad),
+        camera_xz: [config.sim.camera_x, config.sim.camera_height],
+        cmd_vel: parts.pilot.cmd_vel_slot(),
+        matrices: parts.pilot.matrices().is_some(),
+    })
+    .await
+    .map_err(|e| LaunchError::Ros2(e.to_string()))
 }
 
 /// The session header: robot, link, firmware banner, controller, digests of the seeds file

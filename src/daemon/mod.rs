@@ -18,6 +18,7 @@ pub mod shared_body;
 pub mod signals;
 pub mod sim_arena;
 pub mod state;
+pub mod teleop;
 
 pub use crate::runs::{Outcome, RunLimits, RunSummary, Totals};
 pub use config::{DaemonConfig, Endpoint, Pace, SystemKind, TransportKind};

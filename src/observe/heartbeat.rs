@@ -147,6 +147,7 @@ mod tests {
             collisions: 1,
             timings: ExchangeTimings::default(),
             pose: None,
+            link: Default::default(),
         }
     }
 

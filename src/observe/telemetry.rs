@@ -465,6 +465,7 @@ mod tests {
             collisions: 0,
             timings: ExchangeTimings::default(),
             pose,
+            link: Default::default(),
         })
         .unwrap();
     }
