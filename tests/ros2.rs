@@ -47,6 +47,12 @@ const CYCLONE_LO: &str = r#"<CycloneDDS><Domain Id="any"><General><Interfaces><N
 #[test]
 fn an_independent_dds_implementation_reads_the_topics_and_drives_teleop() {
     if let Err(why) = have_cyclonedds() {
+        // CI installs the binding and sets EPUCKD_REQUIRE_CYCLONEDDS, so there the test
+        // cannot pass by skipping.
+        assert!(
+            std::env::var_os("EPUCKD_REQUIRE_CYCLONEDDS").is_none(),
+            "the Cyclone DDS Python binding is required here: {why}"
+        );
         eprintln!("SKIPPED ros2 interoperability test: {why}");
         return;
     }
