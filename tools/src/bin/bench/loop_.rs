@@ -159,6 +159,13 @@ pub fn run() -> anyhow::Result<()> {
         .map(|w| (w[1].woke - w[0].woke).as_secs_f64() * 1e3)
         .collect();
     periods.sort_by(f64::total_cmp);
+    // The grid itself: the deadlines the interval handed out (wake-up minus lateness), so a
+    // long period can be told apart as a late wake-up or a stretched grid.
+    let mut grid: Vec<f64> = t
+        .windows(2)
+        .map(|w| ((w[1].woke - w[1].late) - (w[0].woke - w[0].late)).as_secs_f64() * 1e3)
+        .collect();
+    grid.sort_by(f64::total_cmp);
     let mut late: Vec<f64> = t.iter().map(|c| c.late.as_secs_f64() * 1e3).collect();
     late.sort_by(f64::total_cmp);
     let cycles: u64 = report.summaries.iter().map(|s| s.cycles).sum();
@@ -170,6 +177,17 @@ pub fn run() -> anyhow::Result<()> {
     println!("loop_cycles={cycles}");
     println!("loop_missed_ticks={}", report.missed_ticks);
     println!("loop_period_ms_p50={:.3}", percentile(&periods, 0.5));
+    println!("loop_deadline_period_ms_p50={:.3}", percentile(&grid, 0.5));
+    // Over the steady cycles (consecutive ones only: a run's end skips a record).
+    let steady_periods: Vec<f64> = periods
+        .iter()
+        .copied()
+        .filter(|p| *p < 1.5 * 192.0)
+        .collect();
+    println!(
+        "loop_period_ms_mean={:.3}",
+        steady_periods.iter().sum::<f64>() / steady_periods.len().max(1) as f64
+    );
     println!("loop_jitter_ms_p99={:.3}", percentile(&late, 0.99));
     println!(
         "loop_jitter_ms_max={:.3}",
