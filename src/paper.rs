@@ -249,6 +249,18 @@ pub fn deviations_in<T: Serialize>(cfg: &T, scope: Scope) -> Vec<Deviation> {
         .collect()
 }
 
+/// The one log line for `deviations`: `constants that deviate from the paper's text: a; b`
+/// (`None` when there are none).
+pub fn log_line(deviations: &[Deviation]) -> Option<String> {
+    (!deviations.is_empty()).then(|| {
+        let list: Vec<String> = deviations.iter().map(ToString::to_string).collect();
+        format!(
+            "constants that deviate from the paper's text: {}",
+            list.join("; ")
+        )
+    })
+}
+
 /// The knobs of the daemon's / experiments' configuration set away from the paper.
 pub fn deviations(cfg: &crate::config::Config) -> Vec<Deviation> {
     deviations_in(cfg, Scope::Config)

@@ -272,12 +272,10 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
         .map_err(|e| anyhow::anyhow!("--world {}: {e}", args.world))?;
     check_ltl_world(&args.world, &world)?;
     let deviations = epuckd::paper::deviations_in(&cfg_file, epuckd::paper::Scope::Evolve);
-    if !args.quiet && !deviations.is_empty() {
-        let list: Vec<String> = deviations.iter().map(ToString::to_string).collect();
-        eprintln!(
-            "constants that deviate from the paper's text: {}",
-            list.join("; ")
-        );
+    if let Some(line) = epuckd::paper::log_line(&deviations)
+        && !args.quiet
+    {
+        eprintln!("{line}");
     }
     let mut eval = cfg_file.eval.clone();
     eval.ltl.perception.antigens = scheme;

@@ -515,13 +515,8 @@ fn log_start(config: &Config, target: &Target, io: &SessionIo) {
             s.firmware().unwrap_or("no firmware string")
         );
     }
-    let deviations = crate::paper::deviations(config);
-    if !deviations.is_empty() {
-        let list: Vec<String> = deviations.iter().map(ToString::to_string).collect();
-        tracing::info!(
-            "constants that deviate from the paper's text: {}",
-            list.join("; ")
-        );
+    if let Some(line) = crate::paper::log_line(&crate::paper::deviations(config)) {
+        tracing::info!("{line}");
     }
 }
 
