@@ -6,6 +6,8 @@
 //! This module sits below both the daemon (which makes the records) and `observe` (which
 //! holds the sinks), so neither imports the other for the record's types.
 
+use std::borrow::Cow;
+use std::collections::HashMap;
 use std::future::Future;
 use std::pin::Pin;
 use std::time::Duration;
@@ -13,7 +15,7 @@ use std::time::Duration;
 use epuck_sim::sim::Static;
 use serde::Serialize;
 
-use crate::frame::{SensorFrame, WheelCommand};
+use crate::frame::{Epuck2Extras, SensorFrame, WheelCommand};
 use crate::runs::RunSummary;
 
 /// One controller step as the loop records it.
@@ -216,16 +218,24 @@ struct Entry {
 /// The fan-out: every sink gets every record, in the order they were added. A failing sink
 /// is logged once (its first error) and keeps receiving records, so a full disk stops the
 /// telemetry, not the robot.
+///
+/// Every number of a record passes one [`FiniteGuard`] before the fan-out: no sink ever sees
+/// (and so no file, recording or topic ever carries) a NaN or an infinity.
 #[derive(Default)]
 pub struct Sinks {
     sinks: Vec<Entry>,
+    guard: FiniteGuard,
 }
 
 impl std::fmt::Debug for Sinks {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_list()
             .entries(self.sinks.iter().map(|e| e.sink.name()))
-            .finish()
+            .finish()?;
+        if !self.guard.reported.is_empty() {
+            write!(f, " non-finite: {:?}", self.guard.reported)?;
+        }
+        Ok(())
     }
 }
 
@@ -288,14 +298,50 @@ impl Sinks {
         self.each("run start", |s| s.run_start(start));
     }
 
-    /// One control cycle.
+    /// One control cycle. A non-finite number in it is replaced by that field's last good
+    /// value (0 before there is one) and the field is logged once, as an error.
     pub fn cycle(&mut self, rec: &CycleRecord<'_>) {
-        self.each("cycle", |s| s.cycle(rec));
+        if self.sinks.is_empty() {
+            return;
+        }
+        let g = &mut self.guard;
+        let step = g.step(rec.step);
+        let matrices = rec.matrices.map(|m| g.matrices(m));
+        let frame = g.frame(rec.frame);
+        let pose = rec.pose.map(|p| g.pose(p));
+        let rec = CycleRecord {
+            frame: &frame,
+            step: &step,
+            matrices: matrices.as_deref(),
+            timings: g.timings(rec.timings),
+            pose: pose.as_deref(),
+            link: LinkCounters {
+                link_down_s: g.scalar("link.link_down_s", rec.link.link_down_s),
+                ..rec.link
+            },
+            ..*rec
+        };
+        self.each("cycle", |s| s.cycle(&rec));
     }
 
-    /// A run ended.
+    /// A run ended (its numbers guarded as [`Sinks::cycle`]'s).
     pub fn run_end(&mut self, end: &RunEnd<'_>) {
-        self.each("run end", |s| s.run_end(end));
+        if self.sinks.is_empty() {
+            return;
+        }
+        let g = &mut self.guard;
+        let summary = g.summary(end.summary);
+        let end = RunEnd {
+            summary: &summary,
+            robot: end.robot.map(|r| g.planar("run_end.robot", r)),
+            ..*end
+        };
+        self.each("run end", |s| s.run_end(&end));
+    }
+
+    /// The fields that carried a non-finite number so far (each was logged once).
+    pub fn non_finite_fields(&self) -> &[&'static str] {
+        &self.guard.reported
     }
 
     /// Flush every sink.
@@ -311,5 +357,323 @@ impl Sinks {
                 tracing::error!("{name}: {err}");
             }
         }
+    }
+}
+
+/// Keeps non-finite numbers out of the sinks: each field's last good values, and the fields
+/// already reported. Fields are named as the telemetry names them (`p`, `timings.latency_ms`,
+/// `pose.robot.x`, …); a slice is checked element by element against its own last values.
+#[derive(Debug, Default)]
+struct FiniteGuard {
+    last: HashMap<&'static str, Vec<f64>>,
+    reported: Vec<&'static str>,
+}
+
+impl FiniteGuard {
+    /// `values` if all are finite (remembered as the last good ones); otherwise a copy with
+    /// each non-finite element replaced by the last good value at its index, or 0.
+    fn slice<'v>(&mut self, field: &'static str, values: &'v [f64]) -> Cow<'v, [f64]> {
+        let last = self.last.entry(field).or_default();
+        if values.iter().all(|v| v.is_finite()) {
+            last.clear();
+            last.extend_from_slice(values);
+            return Cow::Borrowed(values);
+        }
+        let fixed: Vec<f64> = values
+            .iter()
+            .enumerate()
+            .map(|(i, &v)| match v.is_finite() {
+                true => v,
+                false => last.get(i).copied().unwrap_or(0.0),
+            })
+            .collect();
+        last.clone_from(&fixed);
+        if !self.reported.contains(&field) {
+            self.reported.push(field);
+            let bad = values
+                .iter()
+                .find(|v| !v.is_finite())
+                .copied()
+                .unwrap_or(0.0);
+            tracing::error!(
+                "{field}: not a finite number ({bad}); the sinks get its last good value \
+                 instead (further non-finite values of {field} are not logged)"
+            );
+        }
+        Cow::Owned(fixed)
+    }
+
+    fn scalar(&mut self, field: &'static str, v: f64) -> f64 {
+        self.slice(field, &[v])[0]
+    }
+
+    fn array<const N: usize>(&mut self, field: &'static str, v: [f64; N]) -> [f64; N] {
+        let mut out = v;
+        out.copy_from_slice(&self.slice(field, &v));
+        out
+    }
+
+    fn step<'v>(&mut self, step: &'v PilotStep) -> Cow<'v, PilotStep> {
+        let score = step.score.map(|s| self.scalar("score", s));
+        let p = self.slice("p", &step.p);
+        let c = self.slice("concentration", &step.concentration);
+        if score == step.score && matches!((&p, &c), (Cow::Borrowed(_), Cow::Borrowed(_))) {
+            return Cow::Borrowed(step);
+        }
+        Cow::Owned(PilotStep {
+            score,
+            p: p.into_owned(),
+            concentration: c.into_owned(),
+            ..step.clone()
+        })
+    }
+
+    fn matrices<'v>(&mut self, m: &'v Matrices) -> Cow<'v, Matrices> {
+        let p = self.slice("matrices.p", &m.p);
+        let c = self.slice("matrices.c", &m.c);
+        if let (Cow::Borrowed(_), Cow::Borrowed(_)) = (&p, &c) {
+            return Cow::Borrowed(m);
+        }
+        Cow::Owned(Matrices {
+            p: p.into_owned(),
+            c: c.into_owned(),
+            ..*m
+        })
+    }
+
+    fn timings(&mut self, t: ExchangeTimings) -> ExchangeTimings {
+        ExchangeTimings {
+            sense_ms: self.scalar("timings.sense_ms", t.sense_ms),
+            camera_ms: t.camera_ms.map(|v| self.scalar("timings.camera_ms", v)),
+            actuate_ms: self.scalar("timings.actuate_ms", t.actuate_ms),
+            latency_ms: self.scalar("timings.latency_ms", t.latency_ms),
+            late_ms: self.scalar("timings.late_ms", t.late_ms),
+        }
+    }
+
+    fn planar(&mut self, field: &'static str, p: Planar) -> Planar {
+        let [x, y, heading] = self.array(field, [p.x, p.y, p.heading]);
+        Planar { x, y, heading }
+    }
+
+    fn pose<'v>(&mut self, pose: &'v ArenaPose) -> Cow<'v, ArenaPose> {
+        let robot = self.planar("pose.robot", pose.robot);
+        let flat: Vec<f64> = pose
+            .wanderers
+            .iter()
+            .flat_map(|w| [w.x, w.y, w.heading])
+            .collect();
+        let wanderers = self.slice("pose.wanderers", &flat);
+        if robot == pose.robot && matches!(wanderers, Cow::Borrowed(_)) {
+            return Cow::Borrowed(pose);
+        }
+        Cow::Owned(ArenaPose {
+            robot,
+            wanderers: wanderers
+                .chunks_exact(3)
+                .map(|w| Planar {
+                    x: w[0],
+                    y: w[1],
+                    heading: w[2],
+                })
+                .collect(),
+        })
+    }
+
+    /// The e-puck2's float readings (decoded from the robot's bytes, so any bit pattern).
+    fn frame<'v>(&mut self, frame: &'v SensorFrame) -> Cow<'v, SensorFrame> {
+        let Some(x) = frame.epuck2 else {
+            return Cow::Borrowed(frame);
+        };
+        let mut f32s = |field, v: [f32; 3]| {
+            let fixed = self.array(field, v.map(f64::from));
+            match v.iter().all(|a| a.is_finite()) {
+                true => v,
+                false => fixed.map(|a| a as f32),
+            }
+        };
+        let fixed = Epuck2Extras {
+            acc_spherical: f32s("epuck2.acc_spherical", x.acc_spherical),
+            magnetometer: f32s("epuck2.magnetometer", x.magnetometer),
+            ..x
+        };
+        if fixed == x {
+            return Cow::Borrowed(frame);
+        }
+        Cow::Owned(SensorFrame {
+            epuck2: Some(fixed),
+            ..frame.clone()
+        })
+    }
+
+    fn summary<'v>(&mut self, s: &'v RunSummary) -> Cow<'v, RunSummary> {
+        let [t_s, q, idiotypic_difference_rate, link_down_s] = self.array(
+            "run_end.summary",
+            [s.t_s, s.q, s.idiotypic_difference_rate, s.link_down_s],
+        );
+        let fixed = RunSummary {
+            t_s,
+            q,
+            idiotypic_difference_rate,
+            link_down_s,
+            ..s.clone()
+        };
+        match fixed == *s {
+            true => Cow::Borrowed(s),
+            false => Cow::Owned(fixed),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn matrix_rows() {
+        let m = Matrices {
+            sets: 2,
+            antigens: 3,
+            p: vec![1.0, 2.0, 3.0, 4.0, 5.0, 6.0],
+            c: vec![0.0; 6],
+        };
+        assert_eq!(m.rows(&m.p), vec![vec![1.0, 2.0, 3.0], vec![4.0, 5.0, 6.0]]);
+    }
+
+    use std::sync::{Arc, Mutex};
+
+    /// Keeps what it was given.
+    #[derive(Default, Clone)]
+    struct Capture(Arc<Mutex<Vec<(PilotStep, ExchangeTimings, Option<ArenaPose>, f64)>>>);
+
+    impl Sink for Capture {
+        fn name(&self) -> String {
+            "capture".into()
+        }
+        fn cycle(&mut self, rec: &CycleRecord<'_>) -> Result<(), SinkError> {
+            let got = (
+                rec.step.clone(),
+                rec.timings,
+                rec.pose.cloned(),
+                rec.link.link_down_s,
+            );
+            self.0.lock().unwrap().push(got);
+            Ok(())
+        }
+        fn run_end(&mut self, end: &RunEnd<'_>) -> Result<(), SinkError> {
+            let s = end.summary;
+            let mut step = PilotStep::default();
+            step.p = vec![s.t_s, s.q, s.idiotypic_difference_rate];
+            self.0
+                .lock()
+                .unwrap()
+                .push((step, ExchangeTimings::default(), None, 0.0));
+            Ok(())
+        }
+    }
+
+    fn cycle(sinks: &mut Sinks, step: &PilotStep, latency_ms: f64, x: f64) {
+        let frame = SensorFrame::default();
+        let pose = ArenaPose {
+            robot: Planar {
+                x,
+                y: 0.5,
+                heading: 0.25,
+            },
+            wanderers: vec![Planar::default()],
+        };
+        sinks.cycle(&CycleRecord {
+            run: 1,
+            cycle: 0,
+            run_time: Duration::ZERO,
+            stamp_ns: 0,
+            frame: &frame,
+            step,
+            matrices: None,
+            collisions: 0,
+            timings: ExchangeTimings {
+                latency_ms,
+                ..ExchangeTimings::default()
+            },
+            pose: Some(&pose),
+            link: LinkCounters::default(),
+        });
+    }
+
+    fn step(p: [f64; 3], score: f64) -> PilotStep {
+        PilotStep {
+            p: p.to_vec(),
+            concentration: vec![1.0, 2.0, 3.0],
+            score: Some(score),
+            ..PilotStep::default()
+        }
+    }
+
+    #[test]
+    fn non_finite_numbers_never_reach_a_sink_the_last_good_value_does() {
+        let cap = Capture::default();
+        let mut sinks = Sinks::new().with(Box::new(cap.clone()));
+        cycle(&mut sinks, &step([0.5, 0.25, 0.125], 0.01), 3.0, 0.1);
+        assert!(sinks.non_finite_fields().is_empty());
+        cycle(
+            &mut sinks,
+            &step([0.5, f64::NAN, 0.75], f64::INFINITY),
+            f64::NAN,
+            f64::NAN,
+        );
+        cycle(
+            &mut sinks,
+            &step([f64::NEG_INFINITY, 0.3, 0.7], 0.02),
+            4.0,
+            0.2,
+        );
+        let got = cap.0.lock().unwrap().clone();
+        // The first cycle goes through as it was.
+        assert_eq!(got[0].0.p, [0.5, 0.25, 0.125]);
+        // The second: each bad element replaced by its own last good value, the good ones kept.
+        assert_eq!(got[1].0.p, [0.5, 0.25, 0.75]);
+        assert_eq!(got[1].0.score, Some(0.01));
+        assert_eq!(got[1].1.latency_ms, 3.0);
+        let robot = got[1].2.as_ref().unwrap().robot;
+        assert_eq!((robot.x, robot.y, robot.heading), (0.1, 0.5, 0.25));
+        // The third: the last good value is the one the sinks got last (0.5 at index 0).
+        assert_eq!(got[2].0.p, [0.5, 0.3, 0.7]);
+        assert_eq!(got[2].1.latency_ms, 4.0);
+        assert_eq!(got[2].2.as_ref().unwrap().robot.x, 0.2);
+        // Each field once, in the order they went bad.
+        assert_eq!(
+            sinks.non_finite_fields(),
+            ["score", "p", "pose.robot", "timings.latency_ms"]
+        );
+    }
+
+    #[test]
+    fn a_field_bad_from_the_start_reads_zero_and_run_ends_are_guarded_too() {
+        let cap = Capture::default();
+        let mut sinks = Sinks::new().with(Box::new(cap.clone()));
+        cycle(&mut sinks, &step([f64::NAN, 1.0, 1.0], 0.0), 1.0, 0.0);
+        let mut summary = crate::runs::RunTracker::new(Default::default(), 1)
+            .summary(crate::runs::Outcome::Found);
+        summary.q = f64::NAN;
+        sinks.run_end(&RunEnd {
+            summary: &summary,
+            stamp_ns: 0,
+            robot: None,
+        });
+        let got = cap.0.lock().unwrap().clone();
+        assert_eq!(got[0].0.p, [0.0, 1.0, 1.0]);
+        assert_eq!(got[1].0.p[1], 0.0);
+        assert!(got[1].0.p.iter().all(|v| v.is_finite()));
+        assert_eq!(sinks.non_finite_fields(), ["p", "run_end.summary"]);
+    }
+
+    #[test]
+    fn finite_records_are_passed_without_a_copy() {
+        let mut g = FiniteGuard::default();
+        let s = step([0.1, 0.2, 0.3], 0.5);
+        assert!(matches!(g.step(&s), Cow::Borrowed(_)));
+        let v = [1.0, 2.0];
+        assert!(matches!(g.slice("x", &v), Cow::Borrowed(_)));
+        assert!(matches!(g.slice("x", &[1.0, f64::NAN]), Cow::Owned(ref o) if o == &[1.0, 2.0]));
     }
 }

@@ -14,8 +14,8 @@ use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use epuckd::config::Config;
+use epuckd::config::daemon::TransportKind;
 use epuckd::daemon::Control;
-use epuckd::daemon::config::TransportKind;
 use epuckd::daemon::launch::{self, LaunchOptions};
 use epuckd::frame::RobotModel;
 use epuckd::link::BoxStream;

@@ -11,7 +11,7 @@ use std::task::{Context, Poll};
 use std::time::Duration;
 
 use epuckd::config::Config;
-use epuckd::daemon::config::TransportKind;
+use epuckd::config::daemon::TransportKind;
 use epuckd::daemon::launch::{self, Finished, LaunchOptions};
 use epuckd::daemon::pilot::AnyPilot;
 use epuckd::daemon::{Control, Outcome, SystemKind, state};

@@ -7,7 +7,7 @@ use std::time::Duration;
 
 use epuck_sim::{Sim, World};
 use epuckd::config::Config;
-use epuckd::daemon::config::MissedTick;
+use epuckd::config::daemon::MissedTick;
 use epuckd::daemon::notify::Notifier;
 use epuckd::daemon::pilot::AnyPilot;
 use epuckd::daemon::shared_body::SharedBody;

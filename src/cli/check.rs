@@ -22,7 +22,7 @@ use image::{Rgb, RgbImage};
 use tokio::time::Instant;
 
 use epuckd::antigen::Perception;
-use epuckd::daemon::config::Endpoint;
+use epuckd::config::daemon::Endpoint;
 use epuckd::frame::{CameraImage, RobotModel, SensorFrame, SensorRequest, WheelCommand};
 use epuckd::link::{LinkConfig, LinkCounters, Session, Transport};
 use epuckd::proto::Protocol;

@@ -15,7 +15,7 @@ use clap::ValueEnum;
 use tokio::sync::mpsc;
 
 use epuckd::config::Config;
-use epuckd::daemon::config::{self as dconf, Pace, SystemKind, TransportKind};
+use epuckd::config::daemon::{self as dconf, Pace, SystemKind, TransportKind};
 use epuckd::daemon::launch::{self, LaunchOptions};
 use epuckd::daemon::notify::Notifier;
 use epuckd::daemon::signals;

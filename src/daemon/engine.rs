@@ -14,10 +14,10 @@ use std::time::Duration;
 use tokio::sync::mpsc;
 use tokio::time::{Instant, MissedTickBehavior};
 
-use super::config::{MissedTick, SystemKind};
 use super::io::{LinkFault, Pilot, RobotIo};
 use super::notify::Notifier;
 use super::state::{self, LearnedState, StateError};
+use crate::config::daemon::{MissedTick, SystemKind};
 use crate::frame::{SensorRequest, WheelCommand};
 use crate::observe::SessionClock;
 use crate::record::{CycleRecord, ExchangeTimings, LinkCounters, RunEnd, RunStart, Sinks};

@@ -15,7 +15,6 @@ use crate::link::{BoxStream, LinkConfig, Session, Transport};
 use crate::proto::Protocol;
 use crate::virtual_robot::{self, Options, VirtualRobot};
 
-use super::config::{Endpoint, InvalidDaemonConfig, Pace};
 use super::engine::{self, Control, Daemon, DaemonError, LoopSettings, Report, RunStarts};
 use super::io::LinkFault;
 use super::io::Pilot;
@@ -26,6 +25,7 @@ use super::shared_body::SharedBody;
 use super::signals;
 use super::sim_arena::SimArena;
 use super::state::{self, LearnedState, StateError};
+use crate::config::daemon::{Endpoint, InvalidDaemonConfig, Pace};
 use crate::observe::telemetry::{Rotation, Telemetry, last_run};
 use crate::observe::{
     Heartbeat, ObserveError, ObserveOptions, Observer, SessionClock, SessionHeader,
@@ -368,7 +368,7 @@ struct DdsSettings;
 /// `--system teleop` needs the node; `--ros2` needs the feature; the DDS environment
 /// (`ROS_DOMAIN_ID`, localhost-only) must be valid. Checked before the robot is touched.
 fn check_ros2(config: &Config) -> Result<DdsSettings, LaunchError> {
-    if config.daemon.system == super::config::SystemKind::Teleop && !config.ros2.enabled {
+    if config.daemon.system == crate::config::daemon::SystemKind::Teleop && !config.ros2.enabled {
         return Err(LaunchError::Ros2(
             "--system teleop drives the robot from ROS 2 cmd_vel: it needs --ros2".to_owned(),
         ));

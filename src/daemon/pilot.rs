@@ -11,9 +11,9 @@ use crate::frame::{SensorFrame, SensorRequest};
 use crate::observe::Matrices;
 use crate::seeds::{SeedsError, SeedsFile};
 
-use super::config::SystemKind;
 use super::io::{Pilot, PilotStep};
 use super::teleop::{CmdVelSlot, TeleopPilot};
+use crate::config::daemon::SystemKind;
 
 /// Why a controller could not be built.
 #[derive(Debug, thiserror::Error)]

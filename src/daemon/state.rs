@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use super::config::SystemKind;
+use crate::config::daemon::SystemKind;
 use crate::runs::Totals;
 
 /// The `format` tag of a state file.

@@ -11,7 +11,7 @@ use std::path::Path;
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
-use super::GaError;
+use super::error::GaError;
 use super::record::{GaParams, GenerationRecord};
 
 /// The `format` tag of the current checkpoint version.

@@ -17,10 +17,11 @@ use serde::{Deserialize, Serialize};
 
 use super::checkpoint::{CHECKPOINT_FORMAT, Checkpoint};
 use super::diversity::{SIGMA_S, SIGMA_U, diversity};
+use super::error::GaError;
 use super::fitness::{RunOutcome, absolute_fitness, relative_fitness, solution_quality};
+use super::knobs::derive_seed;
 use super::selection::roulette_pair;
 use super::stopping::{self, Assessed, StopReason};
-use super::{GaError, derive_seed};
 
 // The run's parameters and per-generation record live in `record` (the checkpoint stores
 // them too); re-exported so `ga::engine::GaParams` and `ga::engine::GenerationRecord` still

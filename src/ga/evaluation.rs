@@ -23,9 +23,9 @@ use crate::antibody::{AntibodyLimits, LimitsKind};
 use crate::controller::{Controller, Step, run_cycle};
 use crate::frame::{CameraImage, SensorFrame, SensorRequest};
 
-use super::GaKnobs;
 use super::engine::Problem;
 use super::fitness::RunOutcome;
+use super::knobs::GaKnobs;
 use super::ltl::{Behaviour, LtlController, Robot};
 use super::operators::breed_antibody;
 use super::through_link::evaluate_through_link;

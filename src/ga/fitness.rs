@@ -2,18 +2,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{GaError, GaKnobs};
-
-/// How a failed evaluation run's task time `T` is formed (docs/algorithm.md §5.6, decision 13).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "snake_case")]
-pub enum FailureTime {
-    /// `T = time limit + penalty` (2250 / 2000 / 1750 s for 0 / 1 / 2 doors) — the default.
-    #[default]
-    LimitPlusPenalty,
-    /// `T = penalty` only (1000 / 750 / 500 s), the paper's sentence read literally.
-    PenaltyOnly,
-}
+use super::error::GaError;
+use super::knobs::{FailureTime, GaKnobs};
 
 /// What the supervisor reports about one evaluation run (paper §4.2).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

@@ -26,7 +26,7 @@ use crate::controller::{Controller, ScoredAntibody, Step, StepRecord};
 use crate::frame::{RobotModel, SensorFrame, SensorRequest};
 use crate::rl::{Phase, RlConfig, RlScorer};
 
-use super::GaKnobs;
+use super::knobs::GaKnobs;
 
 /// The control period, 192 ms (§4.2).
 pub const CONTROL_PERIOD_S: f64 = 0.192;

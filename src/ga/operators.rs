@@ -20,7 +20,7 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::antibody::{Antibody, AntibodyLimits, AntibodyType};
 
-use super::GaKnobs;
+use super::knobs::GaKnobs;
 
 /// One gene of an antibody: the attributes in Table 2's order.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

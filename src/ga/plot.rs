@@ -7,7 +7,7 @@ use std::path::Path;
 use epuck_plot::plotters::chart::SeriesLabelPosition;
 use epuck_plot::{LinePanel, RGBColor, RgbImage, Series, Stroke};
 
-use super::GaError;
+use super::error::GaError;
 use super::record::GenerationRecord;
 
 const W: u32 = 900;

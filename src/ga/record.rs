@@ -7,8 +7,9 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::error::GaError;
+use super::knobs::GaKnobs;
 use super::stopping::{Assessed, StopReason, StoppingRule};
-use super::{GaError, GaKnobs};
 
 /// The GA parameters of one run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

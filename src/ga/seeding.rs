@@ -10,10 +10,11 @@
 //!   attempts, and records every attempt.
 
 use super::engine::GaResult;
+use super::error::GaError;
 use super::evaluation::LtlProblem;
+use super::knobs::{StoredE, derive_seed};
 use super::ltl::Robot;
 use super::stopping::{StopReason, StoppingRule};
-use super::{GaError, StoredE, derive_seed};
 use crate::seeds::{FORMAT, GaAttempt, SeedAntibody, SeedSet, SeedsFile};
 
 /// Stream id of the attempt seeds in [`derive_seed`] (distinct from the engine's streams).

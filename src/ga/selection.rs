@@ -3,7 +3,7 @@
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 
-use super::GaError;
+use super::error::GaError;
 
 /// Spin a roulette wheel whose slot widths are `weights` (non-negative, positive sum) and
 /// return the index of the slot hit. Slots listed in `exclude` have width zero.

@@ -26,7 +26,7 @@ use crate::link::{LinkConfig, Session};
 use crate::proto::Protocol;
 use crate::virtual_robot::{self, Options, SharedBody, VirtualRobot};
 
-use super::GaKnobs;
+use super::knobs::GaKnobs;
 use super::ltl::{LtlController, Robot};
 use super::run::{EvalConfig, RunReport};
 

@@ -20,7 +20,7 @@ use tokio::io::{AsyncReadExt, AsyncWriteExt};
 use tokio::sync::{mpsc, watch};
 use tokio::time::Instant;
 
-use super::{BoxStream, Connector};
+use super::connect::{BoxStream, Connector};
 
 /// What to do to the bytes of a link (every field defaults to "nothing").
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]

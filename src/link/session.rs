@@ -7,7 +7,7 @@ use tokio::io::{AsyncReadExt, AsyncWriteExt};
 use tokio::time::Instant;
 use tokio_util::codec::{Decoder, Encoder};
 
-use super::{BoxStream, Connector, LinkConfig, LinkError};
+use super::connect::{BoxStream, Connector, LinkConfig, LinkError};
 use crate::frame::{RobotModel, SensorFrame, SensorRequest, WheelCommand};
 use crate::proto::Protocol;
 use crate::proto::camera::{self, CameraGeometry, SENSOR_FOV_RAD, SENSOR_WIDTH};

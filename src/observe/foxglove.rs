@@ -43,8 +43,9 @@ use serde_json::json;
 use std::sync::Mutex;
 
 use super::scene::{self, ArenaPose};
-use super::{CycleRecord, Matrices, SessionClock};
+use super::session::SessionClock;
 use crate::record::{Closing, RunEnd, RunStart, Sink, SinkError};
+use crate::record::{CycleRecord, Matrices};
 use crate::runs::RunSummary;
 
 /// How often (in cycles) the world, the trail and the session header are re-sent, so a
@@ -450,7 +451,7 @@ impl Observer {
         send_json(
             &mut self.buf,
             &self.ch.run_start,
-            &json!({"run": run, "time": super::rfc3339(ns)}),
+            &json!({"run": run, "time": super::session::rfc3339(ns)}),
             ns,
         );
         if let Ok(mut slot) = self.latest_run_start.slot.lock() {

@@ -14,7 +14,7 @@ use std::time::Duration;
 
 use tokio::time::Instant;
 
-use super::CycleRecord;
+use crate::record::CycleRecord;
 
 /// Per-run counters and the next due time.
 #[derive(Debug, Clone)]

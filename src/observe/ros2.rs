@@ -26,8 +26,8 @@ use ros2_client::{
 use serde::Serialize;
 use tokio::sync::mpsc;
 
-use super::{CycleRecord, Matrices};
 use crate::frame::{CameraImage, RobotModel};
+use crate::record::{CycleRecord, Matrices};
 use crate::runs::RunSummary;
 use crate::teleop::{AXLE_M, CmdVel, CmdVelSlot, metres_per_step};
 
@@ -224,7 +224,7 @@ impl Ros2Node {
         if !opts.enabled {
             return Ok(None);
         }
-        crate::daemon::config::check_namespace(&opts.namespace).map_err(Ros2Error::Namespace)?;
+        crate::config::daemon::check_namespace(&opts.namespace).map_err(Ros2Error::Namespace)?;
         for w in &opts.env.warnings {
             tracing::warn!("ros2: {w}");
         }

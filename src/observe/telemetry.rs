@@ -18,11 +18,12 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use serde::Serialize;
 
-use crate::observe::{CycleRecord, Planar, SessionHeader, rfc3339};
+use super::session::{SessionHeader, rfc3339};
 use crate::record::{self, RunEnd, SinkError};
+use crate::record::{CycleRecord, Planar};
 use crate::runs::RunSummary;
 
-pub use crate::observe::TELEMETRY_SCHEMA;
+pub use super::session::TELEMETRY_SCHEMA;
 
 /// One control cycle as written to the telemetry file.
 ///
@@ -582,5 +583,46 @@ mod tests {
         assert_eq!(last_run(&path), Some(5));
         assert_eq!(last_run(&dir.path().join("missing")), None);
         assert_eq!(last_run(Path::new("-")), None);
+    }
+
+    #[test]
+    fn a_non_finite_number_is_never_written_the_last_good_one_is() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("t.jsonl");
+        let mut sinks = crate::record::Sinks::new().with(Box::new(Telemetry::open(&path).unwrap()));
+        let frame = SensorFrame::default();
+        for (cycle, p1, latency) in [(0, 0.25, 2.0), (1, f64::NAN, f64::INFINITY)] {
+            let step = PilotStep {
+                p: vec![0.5, p1],
+                concentration: vec![1.0, 1.0],
+                ..PilotStep::default()
+            };
+            sinks.cycle(&CycleRecord {
+                run: 1,
+                cycle,
+                run_time: Duration::ZERO,
+                stamp_ns: 0,
+                frame: &frame,
+                step: &step,
+                matrices: None,
+                collisions: 0,
+                timings: ExchangeTimings {
+                    latency_ms: latency,
+                    ..ExchangeTimings::default()
+                },
+                pose: None,
+                link: Default::default(),
+            });
+        }
+        let text = std::fs::read_to_string(&path).unwrap();
+        // serde_json would have written `null` for the NaN and the infinity.
+        assert!(
+            !text.contains("[0.5,null]") && !text.contains("\"latency_ms\":null"),
+            "{text}"
+        );
+        let l = lines(&path);
+        assert_eq!(l[1]["p"][1], 0.25);
+        assert_eq!(l[1]["latency_ms"], 2.0);
+        assert_eq!(sinks.non_finite_fields(), ["p", "timings.latency_ms"]);
     }
 }

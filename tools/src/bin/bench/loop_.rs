@@ -9,8 +9,8 @@ use std::time::Duration;
 
 use anyhow::Context;
 use epuckd::config::Config;
+use epuckd::config::daemon::{SystemKind, TransportKind};
 use epuckd::daemon::Control;
-use epuckd::daemon::config::{SystemKind, TransportKind};
 use epuckd::daemon::launch::{self, LaunchOptions};
 use tokio::sync::mpsc;
 

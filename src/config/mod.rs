@@ -8,11 +8,15 @@
 //!
 //! Layering: this module sits above the modules whose sections it holds (antigen, antibody,
 //! rl, ais, hdc); they validate their own sections with the shared range checks of
-//! `crate::validate` and never import this module.
+//! `crate::validate` and never import this module. The daemon's own sections (`[daemon]`,
+//! `[ros2]`) live in [`daemon`], here rather than in `crate::daemon`, so the daemon and the
+//! sinks read them from below.
 
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
+
+pub mod daemon;
 
 use crate::ais::AisConfig;
 use crate::antibody::AntibodyConfig;
@@ -36,12 +40,12 @@ pub struct Config {
     pub hdc: HdcConfig,
     /// The daemon: robot endpoint, files, run caps, loop timing (§6.4; validated by the
     /// daemon after the command line is applied).
-    pub daemon: crate::daemon::DaemonConfig,
+    pub daemon: daemon::DaemonConfig,
     /// The simulator (`--transport sim`, `experiments`): physics backend (`physics =
     /// "kinematic" | "rapier"`, docs/physics.md), IR and camera models. Every key defaulted.
     pub sim: epuck_sim::SimConfig,
     /// The ROS 2 node (`--ros2`, docs/ros2.md): off by default.
-    pub ros2: crate::daemon::config::Ros2Config,
+    pub ros2: daemon::Ros2Config,
 }
 
 /// A configuration that cannot be read, parsed or validated. One line, naming the file and
@@ -81,7 +85,7 @@ pub enum ConfigError {
 
 /// The shipped `config/epuckd.toml`, embedded at build time: the built-in configuration
 /// when no config file is found (its values are [`Config::default`], tested).
-pub const SHIPPED_TOML: &str = include_str!("../config/epuckd.toml");
+pub const SHIPPED_TOML: &str = include_str!("../../config/epuckd.toml");
 
 impl Config {
     /// The built-in configuration: [`SHIPPED_TOML`] parsed.
@@ -234,7 +238,7 @@ mod tests {
     /// The GA's `[ga]` (config/capped-e.toml) given to the daemon says where it belongs.
     #[test]
     fn ga_section_points_at_evolve() {
-        let shipped = include_str!("../config/capped-e.toml");
+        let shipped = include_str!("../../config/capped-e.toml");
         let e = Config::from_toml_str(shipped, "capped-e.toml")
             .unwrap_err()
             .to_string();
@@ -264,7 +268,7 @@ mod tests {
     fn defaults_and_shipped_files_validate() {
         Config::default().validate().unwrap();
         Config::builtin().unwrap();
-        let literal = include_str!("../config/paper-literal.toml");
+        let literal = include_str!("../../config/paper-literal.toml");
         Config::from_toml_str(literal, "config/paper-literal.toml").unwrap();
     }
 
