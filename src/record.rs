@@ -542,9 +542,12 @@ mod tests {
 
     use std::sync::{Arc, Mutex};
 
+    /// What a sink was given: step, timings, pose, link-down time.
+    type Got = (PilotStep, ExchangeTimings, Option<ArenaPose>, f64);
+
     /// Keeps what it was given.
     #[derive(Default, Clone)]
-    struct Capture(Arc<Mutex<Vec<(PilotStep, ExchangeTimings, Option<ArenaPose>, f64)>>>);
+    struct Capture(Arc<Mutex<Vec<Got>>>);
 
     impl Sink for Capture {
         fn name(&self) -> String {
@@ -562,8 +565,10 @@ mod tests {
         }
         fn run_end(&mut self, end: &RunEnd<'_>) -> Result<(), SinkError> {
             let s = end.summary;
-            let mut step = PilotStep::default();
-            step.p = vec![s.t_s, s.q, s.idiotypic_difference_rate];
+            let step = PilotStep {
+                p: vec![s.t_s, s.q, s.idiotypic_difference_rate],
+                ..PilotStep::default()
+            };
             self.0
                 .lock()
                 .unwrap()

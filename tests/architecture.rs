@@ -93,6 +93,7 @@ const CRATES: &[CrateRoot] = &[
                     "contacts",
                     "supervisor",
                     "config",
+                    "rapier_world",
                     "rapier_step",
                 ],
             ),

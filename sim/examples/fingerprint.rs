@@ -1,7 +1,7 @@
 //! A fingerprint of the simulator's behaviour: every built-in world (both backends) driven by
 //! the built-in controller for a few runs and seeds, hashing every trajectory point, IR
 //! reading, camera image and supervisor status bit for bit. Refactors and speed work must
-//! leave the printed hashes unchanged (`cargo run --release -p epuck-sim --example
+//! leave the printed hashes unchanged (`cargo run --release -p epuck-sim --features rapier --example
 //! fingerprint`).
 
 use std::collections::hash_map::DefaultHasher;

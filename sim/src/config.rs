@@ -206,7 +206,11 @@ mod tests {
     #[test]
     fn sim_config_defaults_validate() {
         let mut ok = vec![SimConfig::default(), SimConfig::epuck2()];
-        for physics in [Physics::Kinematic, Physics::Rapier] {
+        for physics in [
+            Physics::Kinematic,
+            #[cfg(feature = "rapier")]
+            Physics::Rapier,
+        ] {
             ok.push(SimConfig {
                 physics,
                 record_trajectory: false,

@@ -13,7 +13,8 @@ pub(crate) struct Arc {
     pub(crate) dx: f64,
     /// Leftward displacement (m).
     pub(crate) dy: f64,
-    /// Rotation (rad).
+    /// Rotation (rad; read by the rapier backend's traction).
+    #[cfg_attr(not(feature = "rapier"), allow(dead_code))]
     pub(crate) dth: f64,
     /// Rotation as a unit vector `(cos dth, sin dth)`.
     pub(crate) rot: V2,

@@ -100,7 +100,10 @@ pub mod geom;
 pub mod ir;
 mod kinematics;
 pub mod physics;
+#[cfg(feature = "rapier")]
 mod rapier_step;
+#[cfg(feature = "rapier")]
+mod rapier_world;
 pub mod render;
 mod scene;
 pub mod sim;

@@ -5,7 +5,8 @@
 
 use crate::epuck::{AXLE, BODY_RADIUS, SUBSTEP_S};
 use crate::geom::V2;
-use crate::physics::{BodyState, G, RapierWorld, ShapeSpec};
+use crate::physics::G;
+use crate::rapier_world::{BodyState, RapierWorld, ShapeSpec};
 use crate::scene::{Scene, StaticKind};
 use crate::world::DynamicsSpec;
 

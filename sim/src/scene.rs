@@ -81,12 +81,13 @@ impl Static {
 
     /// With the world's dynamics; moving if movable on the rapier backend.
     pub(crate) fn with_dynamics(mut self, d: ObjectDynamics, physics: Physics) -> Static {
-        self.moving = d.movable && physics == Physics::Rapier;
+        self.moving = d.movable && physics != Physics::Kinematic;
         self.dynamics = Some(d);
         self
     }
 
     /// Move a movable object (rapier backend).
+    #[cfg(feature = "rapier")]
     pub(crate) fn set_pose(&mut self, c: V2, rot: V2) {
         self.geom = match self.geom {
             Geom::Circle { r, .. } => Geom::Circle { c, r },

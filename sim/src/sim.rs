@@ -20,8 +20,12 @@ use crate::controller::{Mission, WanderAvoid};
 use crate::geom::{Geom, V2};
 use crate::ir::{IrNoise, ray_dirs};
 use crate::kinematics::Arc;
-use crate::physics::{Physics, RapierWorld};
+#[cfg(feature = "rapier")]
+use crate::physics::Physics;
+#[cfg(feature = "rapier")]
 use crate::rapier_step::RapierScratch;
+#[cfg(feature = "rapier")]
+use crate::rapier_world::RapierWorld;
 use crate::scene::{Robot, Scene, fixed_statics, heading_or_random};
 use crate::world::{Rect, ShapeKind, World, object_dynamics};
 
@@ -68,7 +72,9 @@ pub struct Sim {
     camera: Camera,
     sup: Supervisor,
     /// The rapier world of this run (rapier backend only).
+    #[cfg(feature = "rapier")]
     rapier: Option<Box<RapierWorld>>,
+    #[cfg(feature = "rapier")]
     rapier_scratch: RapierScratch,
     /// Substeps on rapier's solver and in free flight, over the simulator's life.
     rapier_counts: (u64, u64),
@@ -102,7 +108,9 @@ impl Sim {
             ir_dirs: ray_dirs(rays, cfg.ir_aperture_rad),
             camera: Camera::default(),
             sup: Supervisor::default(),
+            #[cfg(feature = "rapier")]
             rapier: None,
+            #[cfg(feature = "rapier")]
             rapier_scratch: (Vec::new(), Vec::new(), Vec::new()),
             rapier_counts: (0, 0),
         };
@@ -258,8 +266,11 @@ impl Sim {
         self.scene.movers = (0..self.scene.statics.len())
             .filter(|&k| self.scene.statics[k].moving)
             .collect();
-        self.rapier = (physics == Physics::Rapier)
-            .then(|| Box::new(self.scene.build_rapier(self.world.dynamics)));
+        #[cfg(feature = "rapier")]
+        {
+            self.rapier = (physics == Physics::Rapier)
+                .then(|| Box::new(self.scene.build_rapier(self.world.dynamics)));
+        }
         for i in 0..self.scene.robots.len() {
             self.scene.recompute_gap(i);
         }
@@ -393,23 +404,7 @@ impl Sim {
     fn substep(&mut self) {
         self.substeps += 1;
         let prev = self.scene.robots[0].p;
-        if let Some(rw) = &mut self.rapier {
-            let stepped = self.scene.rapier_substep(
-                rw,
-                &mut self.rapier_scratch,
-                self.world.dynamics.wheel_grip,
-                self.cfg.rapier_free_flight,
-            );
-            if stepped {
-                self.rapier_counts.0 += 1;
-            } else {
-                self.rapier_counts.1 += 1;
-            }
-        } else {
-            for i in 0..self.scene.robots.len() {
-                self.scene.move_robot(i);
-            }
-        }
+        self.move_bodies();
         let p = self.scene.robots[0].p;
         // Physical contacts (ground truth).
         if self.scene.robots[0].gap == f64::NEG_INFINITY {
@@ -439,9 +434,33 @@ impl Sim {
         }
     }
 
+    /// The backend's part of a substep: where the bodies go (rapier's solver, or the exact
+    /// kinematic arcs and push-out).
+    fn move_bodies(&mut self) {
+        #[cfg(feature = "rapier")]
+        if let Some(rw) = &mut self.rapier {
+            let stepped = self.scene.rapier_substep(
+                rw,
+                &mut self.rapier_scratch,
+                self.world.dynamics.wheel_grip,
+                self.cfg.rapier_free_flight,
+            );
+            if stepped {
+                self.rapier_counts.0 += 1;
+            } else {
+                self.rapier_counts.1 += 1;
+            }
+            return;
+        }
+        for i in 0..self.scene.robots.len() {
+            self.scene.move_robot(i);
+        }
+    }
+
     fn close_door(&mut self, d: usize) {
         let si = self.doors[d];
         self.scene.statics[si].active = true;
+        #[cfg(feature = "rapier")]
         if let Some(rw) = &mut self.rapier {
             rw.enable(si);
         }

@@ -14,9 +14,12 @@
 use std::fmt::Write as _;
 
 use tracing::{Event, Level, Subscriber};
+use tracing_subscriber::filter::Targets;
 use tracing_subscriber::fmt::format::{self, FormatEvent, FormatFields};
 use tracing_subscriber::fmt::{FmtContext, FormattedFields};
+use tracing_subscriber::layer::SubscriberExt;
 use tracing_subscriber::registry::LookupSpan;
+use tracing_subscriber::util::SubscriberInitExt;
 
 /// The syslog priority of a tracing level (sd-daemon(3)).
 pub fn priority(level: &Level) -> u8 {
@@ -86,25 +89,39 @@ pub fn directives(rust_log: Option<&str>) -> String {
     d
 }
 
-/// Install the subscriber: `RUST_LOG` filter (see [`directives`]), stderr, journal
-/// priorities when `JOURNAL_STREAM` is set.
+/// The filter for `RUST_LOG` (see [`directives`]): a default level and `target=level` pairs,
+/// comma-separated (`debug`, `info,epuckd::link=debug`). A value that does not parse is
+/// reported once on stderr and the default (`info`) is used.
+pub fn filter(rust_log: Option<&str>) -> Targets {
+    match directives(rust_log).parse::<Targets>() {
+        Ok(t) => t,
+        Err(e) => {
+            eprintln!(
+                "epuckd: RUST_LOG={:?} is not a filter ({e}); using info",
+                rust_log.unwrap_or("")
+            );
+            directives(None)
+                .parse()
+                .unwrap_or_else(|_| Targets::new().with_default(Level::INFO))
+        }
+    }
+}
+
+/// Install the subscriber: `RUST_LOG` filter (see [`filter`]), stderr, journal priorities
+/// when `JOURNAL_STREAM` is set.
 pub fn init() {
-    use tracing_subscriber::EnvFilter;
     let rust_log = std::env::var("RUST_LOG").ok();
-    let filter = EnvFilter::try_new(directives(rust_log.as_deref()))
-        .unwrap_or_else(|_| EnvFilter::new(directives(None)));
-    let builder = tracing_subscriber::fmt()
-        .with_env_filter(filter)
+    let layer = tracing_subscriber::fmt::layer()
         .with_writer(std::io::stderr)
         .with_target(false);
+    let registry = tracing_subscriber::registry().with(filter(rust_log.as_deref()));
     let _ = if std::env::var_os("JOURNAL_STREAM").is_some() {
-        builder
-            .with_ansi(false)
-            .event_format(JournalFormat)
+        registry
+            .with(layer.with_ansi(false).event_format(JournalFormat))
             .try_init()
     } else {
-        builder
-            .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
+        registry
+            .with(layer.with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr())))
             .try_init()
     };
 }
@@ -154,5 +171,26 @@ mod tests {
             ],
             "{text}"
         );
+    }
+
+    #[test]
+    fn rust_log_filters_by_target_and_level() {
+        let f = filter(None);
+        assert!(f.would_enable("epuckd::link", &Level::INFO));
+        assert!(!f.would_enable("epuckd::link", &Level::DEBUG));
+        assert!(!f.would_enable("rustdds::discovery", &Level::INFO));
+        let f = filter(Some("info,epuckd::link=debug"));
+        assert!(f.would_enable("epuckd::link::session", &Level::DEBUG));
+        assert!(!f.would_enable("epuckd::daemon", &Level::DEBUG));
+        let f = filter(Some("rustdds=debug"));
+        assert!(f.would_enable("rustdds::x", &Level::DEBUG));
+        assert!(
+            !f.would_enable("epuckd", &Level::INFO),
+            "only what RUST_LOG names"
+        );
+        // Not a filter: the default.
+        let f = filter(Some("epuckd=loud"));
+        assert!(f.would_enable("epuckd", &Level::INFO));
+        assert!(!f.would_enable("epuckd", &Level::DEBUG));
     }
 }
