@@ -247,6 +247,24 @@ pub fn ray_circle(o: V2, u: V2, c: V2, r: f64) -> Option<f64> {
     Some(b - disc.sqrt())
 }
 
+/// Margin (m) of [`ray_may_meet_disc`]: far more than the rounding of the casts and the
+/// bounding circles, far less than anything that matters.
+const RAY_SKIN: f64 = 1e-9;
+
+/// Can the ray `o + t u` (unit `u`, `0 ≤ t ≤ max`) meet the disc at `c` with radius `r`?
+///
+/// A conservative pre-test for the exact casts: it says `false` only when the disc lies
+/// behind the origin, beyond `max` or beside the ray's line by more than [`RAY_SKIN`], so
+/// no shape inside the disc (a bounding circle) can be hit at a distance of at most `max`.
+/// Written as rejections so that a NaN falls through to the exact cast.
+#[inline]
+pub fn ray_may_meet_disc(o: V2, u: V2, c: V2, r: f64, max: f64) -> bool {
+    let rel = c - o;
+    let along = rel.dot(u);
+    let r = r + RAY_SKIN;
+    !(along < -r || along > max + r || rel.cross(u).abs() > r)
+}
+
 /// Ray `o + t u` against an oriented box (slab test in the box frame).
 #[inline]
 pub fn ray_box(o: V2, u: V2, c: V2, half: V2, rot: V2) -> Option<f64> {

@@ -13,7 +13,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::epuck::{BODY_RADIUS, CONTACT_EPS, SUBSTEPS_PER_TICK};
-use crate::geom::{V2, ray_circle};
+use crate::geom::{V2, ray_circle, ray_may_meet_disc};
 use crate::scene::Scene;
 
 /// Which calibrated Webots lookup table the IR sensors use.
@@ -77,22 +77,16 @@ impl IrTable {
     /// looked up by index: the same piecewise-linear function, without a search.
     #[inline]
     pub fn lookup(self, d: f64) -> (f64, f64) {
-        let grid = match self {
-            IrTable::Old => &*GRID_OLD,
-            IrTable::New => &*GRID_NEW,
-        };
-        let x = d * (1.0 / GRID_STEP);
-        if x <= 0.0 {
-            return grid[0];
+        lookup_grid(self.grid(), d)
+    }
+
+    /// The table resampled on the 5 mm grid (see [`Self::lookup`]).
+    #[inline]
+    fn grid(self) -> &'static [(f64, f64)] {
+        match self {
+            IrTable::Old => &GRID_OLD,
+            IrTable::New => &GRID_NEW,
         }
-        let i = x as usize;
-        if i + 1 >= grid.len() {
-            return grid[grid.len() - 1];
-        }
-        let f = x - i as f64;
-        let (v0, n0) = grid[i];
-        let (v1, n1) = grid[i + 1];
-        (v0 + f * (v1 - v0), n0 + f * (n1 - n0))
     }
 
     /// [`Self::lookup`] by searching the rows (the reference the grid is built from).
@@ -125,6 +119,23 @@ impl IrTable {
 }
 
 const GRID_STEP: f64 = 0.005;
+
+/// [`IrTable::lookup`] on the table's resampled `grid`.
+#[inline]
+fn lookup_grid(grid: &[(f64, f64)], d: f64) -> (f64, f64) {
+    let x = d * (1.0 / GRID_STEP);
+    if x <= 0.0 {
+        return grid[0];
+    }
+    let i = x as usize;
+    if i + 1 >= grid.len() {
+        return grid[grid.len() - 1];
+    }
+    let f = x - i as f64;
+    let (v0, n0) = grid[i];
+    let (v1, n1) = grid[i + 1];
+    (v0 + f * (v1 - v0), n0 + f * (n1 - n0))
+}
 
 fn grid(table: IrTable) -> Vec<(f64, f64)> {
     let n = (table.range() / GRID_STEP).round() as usize;
@@ -343,10 +354,12 @@ impl Scene {
         zs: &[f64; 8],
     ) -> [u16; 8] {
         let range = table.range();
+        let grid = table.grid();
+        // What a ray that hits nothing within the range reads.
+        let (v_miss, n_miss) = lookup_grid(grid, range);
         let rb = &self.robots[i];
         let (p, h) = (rb.p, rb.h);
         let mut out = [0u16; 8];
-        let rb = &self.robots[i];
         let nbr: &[u32] = if rb.gap > IR_REACH { &[] } else { &rb.nbr };
         let robots_near = self
             .robots
@@ -383,9 +396,8 @@ impl Scene {
         // the average of equal values is only taken on the full path (rounding).
         if (!listed || (rays == 1 && nbr.is_empty())) && !robots_near && !movers_near {
             // Nothing within reach: every sensor reads the table's last row.
-            let (v, n) = table.lookup(range);
             for (s, z) in zs.iter().enumerate() {
-                out[s] = reading(v, n, *z);
+                out[s] = reading(v_miss, n_miss, *z);
             }
             return out;
         }
@@ -399,7 +411,10 @@ impl Scene {
                 let mut best = range;
                 for &k in nbr {
                     let st = &self.statics[k as usize];
+                    // Most rays pass beside most shapes: the bounding circle says so without
+                    // the exact cast's divisions.
                     if st.active
+                        && ray_may_meet_disc(o, u, st.bc, st.br, best)
                         && let Some(t) = st.geom.ray(o, u, best)
                     {
                         best = t;
@@ -414,13 +429,18 @@ impl Scene {
                 if robots_near {
                     for (j, q) in self.robots.iter().enumerate() {
                         if j != i
+                            && ray_may_meet_disc(o, u, q.p, BODY_RADIUS, best)
                             && let Some(t) = ray_circle(o, u, q.p, BODY_RADIUS)
                         {
                             best = best.min(t);
                         }
                     }
                 }
-                let (v, n) = table.lookup(best);
+                let (v, n) = if best == range {
+                    (v_miss, n_miss)
+                } else {
+                    lookup_grid(grid, best)
+                };
                 value += v;
                 rel += n;
             }
