@@ -163,7 +163,15 @@ impl Scene {
         let far = rb.gap > rb.arc.chord + 2.0 * CONTACT_EPS;
         if far {
             let chord = self.robots[i].arc.chord;
-            let (p, moved) = if self.robots.len() == 1 {
+            // Clear of every other robot by more than rounding, the push-out would return
+            // `np` at its first pass: no need to call it.
+            let clear = || {
+                self.robots
+                    .iter()
+                    .enumerate()
+                    .all(|(j, o)| j == i || (np - o.p).norm2() > APART2)
+            };
+            let (p, moved) = if self.robots.len() == 1 || clear() {
                 (np, chord)
             } else {
                 let p = self.resolve(i, np, prev, false).unwrap_or(prev);
