@@ -3,13 +3,14 @@
 //! column against the statics and the other robots, each row coloured by whether its
 //! elevation meets the floor, the hit object (up to its height) or the sky. In a flat world
 //! every row shares the column's scan line, so a 15×3 image costs 15 rays. Only shapes whose
-//! bounding circle meets the view wedge are tested, nearest first, and a column stops at
-//! the first shape that cannot beat its hit.
+//! bounding circle meets the view wedge are tested, nearest first, each against all columns
+//! at once (its ray-independent terms computed once, [`crate::geom::FromOrigin`]); a column
+//! skips every shape from the first that cannot beat its hit.
 
 use crate::config::SimConfig;
 use crate::epuck::{BODY_RADIUS, EPUCK_COLOUR, rgb565};
-use crate::geom::{V2, ray_circle};
-use crate::scene::Scene;
+use crate::geom::{FromOrigin, V2, ray_circle};
+use crate::scene::{Scene, Static};
 
 /// The camera's reused buffers and caches.
 #[derive(Debug, Clone, Default)]
@@ -18,10 +19,36 @@ pub(crate) struct Camera {
     dirs: (u16, u32, Vec<V2>),
     /// `(width, height, fov bits, (slope, floor distance) per row)`.
     rows: (u16, u16, u32, Vec<(f64, f64)>),
-    /// Candidate shapes `(lower bound on the distance, static index)`.
-    cand: Vec<(f64, u32)>,
+    /// Candidate shapes `(lower bound on the distance as a [`total_key`], static index)`,
+    /// nearest first.
+    cand: Vec<(i64, u32)>,
     /// `(fov bits, left edge, right edge)`: the view wedge's edges as unit vectors.
     edges: (Option<u32>, V2, V2),
+    /// The columns of the image being taken.
+    cols: Vec<Column>,
+}
+
+/// One image column's ray in the world frame and its nearest hit.
+#[derive(Debug, Clone, Copy)]
+struct Column {
+    /// Direction.
+    u: V2,
+    /// Distance to the nearest hit (the range if none).
+    best: f64,
+    /// The hit's colour and height.
+    hit: Option<(u16, f64)>,
+}
+
+/// `x` as an integer in [`f64::total_cmp`]'s order (sorting by it is the same sort, with
+/// cheaper comparisons); [`from_total_key`] undoes it.
+fn total_key(x: f64) -> i64 {
+    let bits = x.to_bits() as i64;
+    bits ^ (((bits >> 63) as u64) >> 1) as i64
+}
+
+/// The `f64` of a [`total_key`] (the map is its own inverse).
+fn from_total_key(key: i64) -> f64 {
+    f64::from_bits((key ^ (((key >> 63) as u64) >> 1) as i64) as u64)
 }
 
 impl Camera {
@@ -42,6 +69,106 @@ impl Camera {
         std::mem::take(&mut self.dirs.2)
     }
 
+    /// The active visible statics whose bounding circle meets the view wedge from `o`
+    /// (heading `h`, half-angle `half`; conservative), into `self.cand` nearest first.
+    fn gather(&mut self, scene: &Scene, o: V2, h: V2, (half, fov_bits): (f64, u32)) {
+        let wedge = half < 1.5;
+        if self.edges.0 != Some(fov_bits) {
+            self.edges = (Some(fov_bits), V2::from_angle(half), V2::from_angle(-half));
+        }
+        let nl = self.edges.1.rot(h).perp(); // inward normal of the left edge is -perp
+        let nr = self.edges.2.rot(h).perp();
+        let outside = |c: V2, r: f64| {
+            let rel = c - o;
+            wedge && (rel.dot(h) < -r || rel.dot(nl) > r || rel.dot(nr) < -r)
+        };
+        let cand = &mut self.cand;
+        cand.clear();
+        // Kept sorted nearest first, ties by index (the order does not depend on the order
+        // the shapes are found in), so the columns meet the shapes nearest first. There
+        // are a handful.
+        let mut insert = |s: &Static, k: u32| {
+            let item = (total_key(s.geom.signed_distance(o).max(0.0)), k);
+            let mut j = cand.len();
+            cand.push(item);
+            while j > 0 && cand[j - 1] > item {
+                cand[j] = cand[j - 1];
+                j -= 1;
+            }
+            cand[j] = item;
+        };
+        for b in &scene.view {
+            if outside(b.c, b.r) {
+                continue;
+            }
+            let s = &scene.statics[b.k as usize];
+            if s.active {
+                insert(s, b.k);
+            }
+        }
+        for &k in &scene.movers {
+            let s = &scene.statics[k];
+            if s.visible && s.active && !outside(s.bc, s.br) {
+                insert(s, k as u32);
+            }
+        }
+    }
+
+    /// Cast the columns `dirs` (camera frame) from `o` with heading `h` against the
+    /// candidates, into `self.cols`.
+    ///
+    /// Shape by shape, nearest first, against every column: a column skips a shape that
+    /// cannot beat its hit, which is exactly where a column-by-column scan of the sorted
+    /// shapes would stop (the order is by distance and a column's best only falls), and
+    /// once no column can be beaten the remaining shapes are skipped by all.
+    fn cast(&mut self, scene: &Scene, o: V2, h: V2, dirs: &[V2], range: f64) {
+        let cols = &mut self.cols;
+        cols.clear();
+        cols.extend(dirs.iter().map(|d| Column {
+            u: d.rot(h),
+            best: range,
+            hit: None,
+        }));
+        let mut worst = range;
+        for &(key, k) in &self.cand {
+            let dmin = from_total_key(key);
+            if dmin >= worst {
+                break;
+            }
+            let s = &scene.statics[k as usize];
+            let rel = s.bc - o;
+            // A column whose line passes beside the shape's bounding circle cannot hit it
+            // (conservative by a nanometre, so the hits are the same).
+            let reach = s.br + 1e-9;
+            let from: FromOrigin = s.geom.from_origin(o);
+            let mut hit_any = false;
+            for col in cols.iter_mut() {
+                if dmin >= col.best || rel.cross(col.u).abs() > reach {
+                    continue;
+                }
+                if let Some(t) = from.ray(col.u, col.best) {
+                    col.best = t;
+                    col.hit = Some((s.colour565, s.height));
+                    hit_any = true;
+                }
+            }
+            if hit_any {
+                worst = cols.iter().fold(f64::NEG_INFINITY, |m, c| m.max(c.best));
+            }
+        }
+        // The other robots hide what is behind them.
+        for col in cols.iter_mut() {
+            for q in &scene.robots[1..] {
+                if let Some(t) = ray_circle(o, col.u, q.p, BODY_RADIUS)
+                    && t < col.best
+                {
+                    col.best = t;
+                    col.hit = Some((rgb565(EPUCK_COLOUR), 0.05));
+                }
+            }
+        }
+    }
+
     /// A `width × height` RGB565 image of `scene` seen by robot 0's camera over `fov`.
     pub(crate) fn image(
         &mut self,
@@ -60,32 +187,8 @@ impl Camera {
         let (p, h) = (rb.p, rb.h);
         let o = p + h * cfg.camera_x;
         let half = f64::from(fov) / 2.0;
-        // Cull to the view wedge (conservative, with each shape's bounding circle).
-        let mut cand = std::mem::take(&mut self.cand);
-        cand.clear();
-        let wedge = half < 1.5;
-        if self.edges.0 != Some(fov.to_bits()) {
-            self.edges = (
-                Some(fov.to_bits()),
-                V2::from_angle(half),
-                V2::from_angle(-half),
-            );
-        }
-        let nl = self.edges.1.rot(h).perp(); // inward normal of the left edge is -perp
-        let nr = self.edges.2.rot(h).perp();
-        for (k, s) in scene.statics.iter().enumerate() {
-            if !(s.visible && s.active) {
-                continue;
-            }
-            let rel = s.bc - o;
-            if wedge && (rel.dot(h) < -s.br || rel.dot(nl) > s.br || rel.dot(nr) < -s.br) {
-                continue;
-            }
-            cand.push((s.geom.signed_distance(o).max(0.0), k as u32));
-        }
-        // Nearest first, so each column stops at the first shape that cannot beat its hit.
-        cand.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-        let range = cfg.camera_range;
+        self.gather(scene, o, h, (half, fov.to_bits()));
+        self.cast(scene, o, h, &dirs, cfg.camera_range);
         let rkey = (width, height, fov.to_bits());
         if (self.rows.0, self.rows.1, self.rows.2) != rkey {
             // Elevation slope of each row's centre (pinhole, square pixels).
@@ -105,53 +208,30 @@ impl Camera {
                 .collect();
             self.rows = (width, height, fov.to_bits(), slopes);
         }
-        let slopes = std::mem::take(&mut self.rows.3);
         let cam_h = cfg.camera_height;
+        // Per column: the forward distance of the hit, its colour and height (-∞ without a
+        // hit, so that no row sees it).
+        for (col, d) in self.cols.iter_mut().zip(&dirs) {
+            col.best *= d.x;
+        }
         let mut img = vec![0u16; n];
-        for (c, d) in dirs.iter().enumerate() {
-            let u = d.rot(h);
-            let mut best = range;
-            let mut hit: Option<(u16, f64)> = None;
-            for &(dmin, k) in &cand {
-                if dmin >= best {
-                    break;
-                }
-                let s = &scene.statics[k as usize];
-                // A column whose line passes beside the shape's bounding circle cannot hit
-                // it (conservative by a nanometre, so the hits are the same).
-                if (s.bc - o).cross(u).abs() > s.br + 1e-9 {
-                    continue;
-                }
-                if let Some(t) = s.geom.ray(o, u, best) {
-                    best = t;
-                    hit = Some((s.colour565, s.height));
-                }
-            }
-            for q in &scene.robots[1..] {
-                if let Some(t) = ray_circle(o, u, q.p, BODY_RADIUS)
-                    && t < best
-                {
-                    best = t;
-                    hit = Some((rgb565(EPUCK_COLOUR), 0.05));
-                }
-            }
-            let fwd = best * d.x;
-            for (row, &(slope, floor_at)) in slopes.iter().enumerate() {
-                let px = if floor_at < fwd {
+        for (line, &(slope, floor_at)) in img.chunks_exact_mut(usize::from(width)).zip(&self.rows.3)
+        {
+            for (px, col) in line.iter_mut().zip(&self.cols) {
+                let fwd = col.best;
+                let (c, ht) = col.hit.unwrap_or((0, f64::NEG_INFINITY));
+                *px = if floor_at < fwd {
+                    floor
+                } else if cam_h + fwd * slope <= ht {
+                    c
+                } else if slope < 0.0 {
                     floor
                 } else {
-                    match hit {
-                        Some((col, ht)) if cam_h + fwd * slope <= ht => col,
-                        _ if slope < 0.0 => floor,
-                        _ => sky,
-                    }
+                    sky
                 };
-                img[row * usize::from(width) + c] = px;
             }
         }
-        self.cand = cand;
         self.dirs.2 = dirs;
-        self.rows.3 = slopes;
         img
     }
 }

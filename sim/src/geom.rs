@@ -160,6 +160,16 @@ impl Geom {
         (t <= max).then_some(t)
     }
 
+    /// This shape seen from `o`, for casting many rays from there ([`FromOrigin::ray`]).
+    #[inline]
+    pub fn from_origin(&self, o: V2) -> FromOrigin {
+        match *self {
+            Geom::Segment { a, b } => FromOrigin::segment(o, a, b),
+            Geom::Circle { c, r } => FromOrigin::circle(o, c, r),
+            Geom::Box { c, half, rot } => FromOrigin::boxed(o, c, half, rot),
+        }
+    }
+
     /// The point of this shape closest to `p` and whether `p` lies inside it (discs and boxes).
     #[inline]
     pub fn closest(&self, p: V2) -> (V2, bool) {
@@ -214,37 +224,139 @@ pub fn closest_on_segment(p: V2, a: V2, b: V2) -> V2 {
     a + e * s
 }
 
+/// A shape seen from a ray origin `o`: the terms of its ray cast that do not depend on the
+/// ray's direction, computed once for a fan of rays from `o` (the camera's columns). The
+/// casts below are written in these terms, so a cast from a `FromOrigin` is the same
+/// arithmetic, and gives the same bits, as the direct one.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum FromOrigin {
+    /// A segment `a`–`b`.
+    Segment {
+        /// `b - a`.
+        e: V2,
+        /// `a - o`.
+        ao: V2,
+        /// `(a - o) × (b - a)`.
+        ao_x_e: f64,
+    },
+    /// A disc at `c` with radius `r`.
+    Circle {
+        /// `c - o`.
+        oc: V2,
+        /// `|c - o|² - r²`.
+        cc: f64,
+    },
+    /// An oriented box.
+    Box {
+        /// `o` in the box's frame.
+        lo: V2,
+        /// Half extents.
+        half: V2,
+        /// Orientation.
+        rot: V2,
+    },
+}
+
+impl FromOrigin {
+    #[inline(always)]
+    fn segment(o: V2, a: V2, b: V2) -> FromOrigin {
+        let e = b - a;
+        let ao = a - o;
+        FromOrigin::Segment {
+            e,
+            ao,
+            ao_x_e: ao.cross(e),
+        }
+    }
+
+    #[inline(always)]
+    fn circle(o: V2, c: V2, r: f64) -> FromOrigin {
+        let oc = c - o;
+        FromOrigin::Circle {
+            oc,
+            cc: oc.norm2() - r * r,
+        }
+    }
+
+    #[inline(always)]
+    fn boxed(o: V2, c: V2, half: V2, rot: V2) -> FromOrigin {
+        FromOrigin::Box {
+            lo: (o - c).unrot(rot),
+            half,
+            rot,
+        }
+    }
+
+    /// [`Geom::ray`] from the origin along the unit direction `u`.
+    #[inline]
+    pub fn ray(&self, u: V2, max: f64) -> Option<f64> {
+        let t = self.cast(u)?;
+        (t <= max).then_some(t)
+    }
+
+    /// The first hit along `u` at any distance.
+    #[inline(always)]
+    fn cast(&self, u: V2) -> Option<f64> {
+        match *self {
+            FromOrigin::Segment { e, ao, ao_x_e } => {
+                let den = u.cross(e);
+                if den == 0.0 {
+                    return None;
+                }
+                let t = ao_x_e / den;
+                let s = ao.cross(u) / den;
+                (t >= 0.0 && (0.0..=1.0).contains(&s)).then_some(t)
+            }
+            FromOrigin::Circle { oc, cc } => {
+                if cc <= 0.0 {
+                    return Some(0.0);
+                }
+                let b = oc.dot(u);
+                if b <= 0.0 {
+                    return None;
+                }
+                let disc = b * b - cc;
+                if disc < 0.0 {
+                    return None;
+                }
+                Some(b - disc.sqrt())
+            }
+            FromOrigin::Box { lo, half, rot } => {
+                let lu = u.unrot(rot);
+                let mut tmin = f64::NEG_INFINITY;
+                let mut tmax = f64::INFINITY;
+                for (p, d, h) in [(lo.x, lu.x, half.x), (lo.y, lu.y, half.y)] {
+                    if d == 0.0 {
+                        if p.abs() > h {
+                            return None;
+                        }
+                    } else {
+                        let inv = 1.0 / d;
+                        let (t1, t2) = ((-h - p) * inv, (h - p) * inv);
+                        let (a, b) = if t1 < t2 { (t1, t2) } else { (t2, t1) };
+                        tmin = tmin.max(a);
+                        tmax = tmax.min(b);
+                    }
+                }
+                if tmax < tmin.max(0.0) {
+                    return None;
+                }
+                Some(tmin.max(0.0))
+            }
+        }
+    }
+}
+
 /// Ray `o + t u` against the segment `a`–`b` (either side).
 #[inline]
 pub fn ray_segment(o: V2, u: V2, a: V2, b: V2) -> Option<f64> {
-    let e = b - a;
-    let den = u.cross(e);
-    if den == 0.0 {
-        return None;
-    }
-    let ao = a - o;
-    let t = ao.cross(e) / den;
-    let s = ao.cross(u) / den;
-    (t >= 0.0 && (0.0..=1.0).contains(&s)).then_some(t)
+    FromOrigin::segment(o, a, b).cast(u)
 }
 
 /// Ray `o + t u` (unit `u`) against the disc at `c` with radius `r`.
 #[inline]
 pub fn ray_circle(o: V2, u: V2, c: V2, r: f64) -> Option<f64> {
-    let oc = c - o;
-    let b = oc.dot(u);
-    let cc = oc.norm2() - r * r;
-    if cc <= 0.0 {
-        return Some(0.0);
-    }
-    if b <= 0.0 {
-        return None;
-    }
-    let disc = b * b - cc;
-    if disc < 0.0 {
-        return None;
-    }
-    Some(b - disc.sqrt())
+    FromOrigin::circle(o, c, r).cast(u)
 }
 
 /// Margin (m) of [`ray_may_meet_disc`]: far more than the rounding of the casts and the
@@ -268,27 +380,7 @@ pub fn ray_may_meet_disc(o: V2, u: V2, c: V2, r: f64, max: f64) -> bool {
 /// Ray `o + t u` against an oriented box (slab test in the box frame).
 #[inline]
 pub fn ray_box(o: V2, u: V2, c: V2, half: V2, rot: V2) -> Option<f64> {
-    let lo = (o - c).unrot(rot);
-    let lu = u.unrot(rot);
-    let mut tmin = f64::NEG_INFINITY;
-    let mut tmax = f64::INFINITY;
-    for (p, d, h) in [(lo.x, lu.x, half.x), (lo.y, lu.y, half.y)] {
-        if d == 0.0 {
-            if p.abs() > h {
-                return None;
-            }
-        } else {
-            let inv = 1.0 / d;
-            let (t1, t2) = ((-h - p) * inv, (h - p) * inv);
-            let (a, b) = if t1 < t2 { (t1, t2) } else { (t2, t1) };
-            tmin = tmin.max(a);
-            tmax = tmax.min(b);
-        }
-    }
-    if tmax < tmin.max(0.0) {
-        return None;
-    }
-    Some(tmin.max(0.0))
+    FromOrigin::boxed(o, c, half, rot).cast(u)
 }
 
 /// Does the moving point `p0 → p1` cross the segment `a`–`b`?
@@ -379,6 +471,43 @@ mod tests {
             }
         }
         assert!(hits > 5_000, "{hits}");
+    }
+
+    /// A cast from a [`FromOrigin`] gives exactly the bits of the direct cast.
+    #[test]
+    fn casts_from_an_origin_are_the_direct_casts() {
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        for _ in 0..20_000 {
+            let mut r = |lo: f64, hi: f64| rng.random_range(lo..hi);
+            let o = V2::new(r(-1.0, 1.0), r(-1.0, 1.0));
+            let c = V2::new(r(-0.5, 0.5), r(-0.5, 0.5));
+            let a = V2::new(r(-0.5, 0.5), r(-0.5, 0.5));
+            let shapes = [
+                Geom::Segment { a, b: c },
+                Geom::Circle { c, r: r(0.01, 0.3) },
+                Geom::Box {
+                    c,
+                    half: V2::new(r(0.01, 0.3), r(0.01, 0.3)),
+                    rot: V2::from_angle(r(-3.2, 3.2)),
+                },
+            ];
+            let max = r(0.0, 2.0);
+            for g in shapes {
+                let from = g.from_origin(o);
+                for u in [
+                    V2::from_angle(r(-3.2, 3.2)),
+                    V2::new(1.0, 0.0),
+                    V2::new(0.0, -1.0),
+                ] {
+                    let (x, y) = (g.ray(o, u, max), from.ray(u, max));
+                    assert_eq!(
+                        x.map(f64::to_bits),
+                        y.map(f64::to_bits),
+                        "{g:?} {o:?} {u:?}"
+                    );
+                }
+            }
+        }
     }
 
     fn grazing(g: &Geom, o: V2, u: V2) -> bool {

@@ -166,6 +166,18 @@ pub(crate) struct Scene {
     pub(crate) robots: Vec<Robot>,
     /// Indices of the statics that move this run (rapier backend).
     pub(crate) movers: Vec<usize>,
+    /// The bounding circles of the visible statics that do not move, packed for the camera's
+    /// wedge test (built by [`Scene::index_statics`]; whether each is active is read from
+    /// the static).
+    pub(crate) view: Vec<ViewBound>,
+}
+
+/// A visible, unmoving static's bounding circle and index (see [`Scene::view`]).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct ViewBound {
+    pub(crate) c: V2,
+    pub(crate) r: f64,
+    pub(crate) k: u32,
 }
 
 /// The world's fixed shapes for one run (walls in pieces, boxes, cylinders, markers, doors):
@@ -260,6 +272,22 @@ pub(crate) fn heading_or_random(deg: Option<f64>, rng: &mut ChaCha8Rng) -> f64 {
 }
 
 impl Scene {
+    /// Index the run's statics once they are all placed: the movers and the camera's view
+    /// bounds. Call again whenever statics are added or removed.
+    pub(crate) fn index_statics(&mut self) {
+        self.movers = (0..self.statics.len())
+            .filter(|&k| self.statics[k].moving)
+            .collect();
+        self.view = (self.statics.iter().enumerate())
+            .filter(|(_, s)| s.visible && !s.moving)
+            .map(|(k, s)| ViewBound {
+                c: s.bc,
+                r: s.br,
+                k: k as u32,
+            })
+            .collect();
+    }
+
     /// Is a disc of radius `r` at `p` clear of everything solid by `gap`?
     pub(crate) fn spot_is_free(&self, p: V2, r: f64, gap: f64) -> bool {
         self.statics

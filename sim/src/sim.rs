@@ -255,9 +255,7 @@ impl Sim {
                 });
             }
         }
-        self.scene.movers = (0..self.scene.statics.len())
-            .filter(|&k| self.scene.statics[k].moving)
-            .collect();
+        self.scene.index_statics();
         self.rapier = (physics == Physics::Rapier)
             .then(|| Box::new(self.scene.build_rapier(self.world.dynamics)));
         for i in 0..self.scene.robots.len() {
