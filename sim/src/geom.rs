@@ -160,6 +160,68 @@ impl Geom {
         (t <= max).then_some(t)
     }
 
+    /// Cast the rays `(os[j], us[j])` (unit directions) and lower each `best[j]` to this
+    /// shape's hit: `best[j] = t` wherever [`Geom::ray`]`(os[j], us[j], best[j])` is
+    /// `Some(t)`.
+    ///
+    /// The same arithmetic as [`Geom::ray`] (the same bits), written as selects rather than
+    /// branches: whether a sensor ray hits a shape is unpredictable, and a mispredicted
+    /// branch costs more than the rest of the cast.
+    // The negated comparisons mirror the branching casts' early returns, NaN included.
+    #[allow(clippy::neg_cmp_op_on_partial_ord)]
+    #[inline]
+    pub fn lower_hits(&self, os: &[V2], us: &[V2], best: &mut [f64]) {
+        let rays = os.iter().zip(us).zip(best);
+        match *self {
+            Geom::Segment { a, b } => {
+                let e = b - a;
+                for ((&o, &u), best) in rays {
+                    let den = u.cross(e);
+                    let ao = a - o;
+                    let t = ao.cross(e) / den;
+                    let s = ao.cross(u) / den;
+                    let hit = (den != 0.0) & (t >= 0.0) & (0.0..=1.0).contains(&s) & (t <= *best);
+                    *best = if hit { t } else { *best };
+                }
+            }
+            Geom::Circle { c, r } => {
+                let r2 = r * r;
+                for ((&o, &u), best) in rays {
+                    let oc = c - o;
+                    let b = oc.dot(u);
+                    let cc = oc.norm2() - r2;
+                    let disc = b * b - cc;
+                    let inside = cc <= 0.0;
+                    let t = if inside { 0.0 } else { b - disc.sqrt() };
+                    let hit = (inside | (!(b <= 0.0) & !(disc < 0.0))) & (t <= *best);
+                    *best = if hit { t } else { *best };
+                }
+            }
+            Geom::Box { c, half, rot } => {
+                for ((&o, &u), best) in rays {
+                    let lo = (o - c).unrot(rot);
+                    let lu = u.unrot(rot);
+                    let mut tmin = f64::NEG_INFINITY;
+                    let mut tmax = f64::INFINITY;
+                    let mut miss = false;
+                    for (p, d, h) in [(lo.x, lu.x, half.x), (lo.y, lu.y, half.y)] {
+                        // Parallel to this pair of faces: a miss if outside them, else no bound.
+                        let flat = d == 0.0;
+                        miss |= flat & (p.abs() > h);
+                        let inv = 1.0 / d;
+                        let (t1, t2) = ((-h - p) * inv, (h - p) * inv);
+                        let (a, b) = if t1 < t2 { (t1, t2) } else { (t2, t1) };
+                        tmin = if flat { tmin } else { tmin.max(a) };
+                        tmax = if flat { tmax } else { tmax.min(b) };
+                    }
+                    let t = tmin.max(0.0);
+                    let hit = !miss & !(tmax < t) & (t <= *best);
+                    *best = if hit { t } else { *best };
+                }
+            }
+        }
+    }
+
     /// This shape seen from `o`, for casting many rays from there ([`FromOrigin::ray`]).
     #[inline]
     pub fn from_origin(&self, o: V2) -> FromOrigin {
@@ -505,6 +567,52 @@ mod tests {
                         y.map(f64::to_bits),
                         "{g:?} {o:?} {u:?}"
                     );
+                }
+            }
+        }
+    }
+
+    /// [`Geom::lower_hits`] lowers exactly where [`Geom::ray`] hits, to the same bits.
+    #[test]
+    fn lowered_hits_are_the_casts() {
+        let mut rng = ChaCha8Rng::seed_from_u64(12);
+        for _ in 0..5_000 {
+            let mut r = |lo: f64, hi: f64| rng.random_range(lo..hi);
+            let c = V2::new(r(-0.5, 0.5), r(-0.5, 0.5));
+            let a = V2::new(r(-0.5, 0.5), r(-0.5, 0.5));
+            let shapes = [
+                Geom::Segment { a, b: c },
+                Geom::Circle { c, r: r(0.01, 0.3) },
+                Geom::Box {
+                    c,
+                    half: V2::new(r(0.01, 0.3), r(0.01, 0.3)),
+                    rot: V2::from_angle(r(-3.2, 3.2)),
+                },
+                Geom::Box {
+                    c,
+                    half: V2::new(0.1, 0.2),
+                    rot: V2::new(1.0, 0.0),
+                },
+            ];
+            let mut os = [V2::default(); 8];
+            let mut us = [V2::default(); 8];
+            let mut best = [0.0; 8];
+            for j in 0..8 {
+                os[j] = V2::new(r(-1.0, 1.0), r(-1.0, 1.0));
+                // Axis-aligned directions too (the casts' parallel cases).
+                us[j] = match j {
+                    0 => V2::new(1.0, 0.0),
+                    1 => V2::new(0.0, -1.0),
+                    _ => V2::from_angle(r(-3.2, 3.2)),
+                };
+                best[j] = r(0.0, 2.0);
+            }
+            for g in shapes {
+                let mut lowered = best;
+                g.lower_hits(&os, &us, &mut lowered);
+                for j in 0..8 {
+                    let want = g.ray(os[j], us[j], best[j]).unwrap_or(best[j]);
+                    assert_eq!(lowered[j].to_bits(), want.to_bits(), "{g:?} {j}");
                 }
             }
         }

@@ -271,6 +271,8 @@ const IR_ORIGIN_RADIUS: f64 = 0.034;
 pub(crate) const IR_REACH: f64 = IR_ORIGIN_RADIUS + 0.07 - BODY_RADIUS;
 /// Neighbour lists up to this long are filtered to the shapes in reach before the rays.
 const NEAR_CAP: usize = 32;
+/// The rays are cast this many at a time.
+const RAY_BLOCK: usize = 8;
 
 /// The sensor rays in the robot frame: `(origin, direction)` for each of ps0..ps7 and each
 /// of its `rays` rays, spread evenly over `aperture` (rad) when there is more than one.
@@ -401,51 +403,57 @@ impl Scene {
             }
             return out;
         }
-        for (s, z) in zs.iter().enumerate() {
-            let mut value = 0.0;
-            let mut rel = 0.0;
-            for k in 0..rays {
-                let (pos, dir) = dirs[s * rays + k];
-                let o = p + pos.rot(h);
-                let u = dir.rot(h);
-                let mut best = range;
-                for &k in nbr {
-                    let st = &self.statics[k as usize];
-                    // Most rays pass beside most shapes: the bounding circle says so without
-                    // the exact cast's divisions.
-                    if st.active
-                        && ray_may_meet_disc(o, u, st.bc, st.br, best)
-                        && let Some(t) = st.geom.ray(o, u, best)
-                    {
-                        best = t;
-                    }
+        // The rays in blocks of 8 (one block with one ray per sensor), shape by shape: each
+        // ray's hit is the nearest of the shapes' (a minimum, so the order does not matter).
+        let mut value = [0.0f64; 8];
+        let mut rel = [0.0f64; 8];
+        for (b, block) in dirs.chunks(RAY_BLOCK).enumerate() {
+            let m = block.len();
+            let mut os = [V2::default(); RAY_BLOCK];
+            let mut us = [V2::default(); RAY_BLOCK];
+            for (j, &(pos, dir)) in block.iter().enumerate() {
+                os[j] = p + pos.rot(h);
+                us[j] = dir.rot(h);
+            }
+            let mut best = [range; RAY_BLOCK];
+            for &k in nbr {
+                let st = &self.statics[k as usize];
+                if st.active {
+                    st.geom.lower_hits(&os[..m], &us[..m], &mut best[..m]);
                 }
-                for &k in &self.movers {
-                    if let Some(t) = self.statics[k].geom.ray(o, u, best) {
-                        best = t;
-                    }
-                }
+            }
+            for &k in &self.movers {
+                self.statics[k]
+                    .geom
+                    .lower_hits(&os[..m], &us[..m], &mut best[..m]);
+            }
+            for j in 0..m {
+                let (o, u) = (os[j], us[j]);
                 // A robot beyond `robots_near`'s distance is hit, if at all, beyond the range.
                 if robots_near {
-                    for (j, q) in self.robots.iter().enumerate() {
-                        if j != i
-                            && ray_may_meet_disc(o, u, q.p, BODY_RADIUS, best)
+                    for (r, q) in self.robots.iter().enumerate() {
+                        if r != i
+                            && ray_may_meet_disc(o, u, q.p, BODY_RADIUS, best[j])
                             && let Some(t) = ray_circle(o, u, q.p, BODY_RADIUS)
                         {
-                            best = best.min(t);
+                            best[j] = best[j].min(t);
                         }
                     }
                 }
-                let (v, n) = if best == range {
+                let (v, n) = if best[j] == range {
                     (v_miss, n_miss)
                 } else {
-                    lookup_grid(grid, best)
+                    lookup_grid(grid, best[j])
                 };
-                value += v;
-                rel += n;
+                // Sensor by sensor, its rays in order (the same sums).
+                let s = (b * RAY_BLOCK + j) / rays;
+                value[s] += v;
+                rel[s] += n;
             }
-            let inv = 1.0 / rays as f64;
-            out[s] = reading(value * inv, rel * inv, *z);
+        }
+        let inv = 1.0 / rays as f64;
+        for (s, z) in zs.iter().enumerate() {
+            out[s] = reading(value[s] * inv, rel[s] * inv, *z);
         }
         out
     }
