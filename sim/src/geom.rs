@@ -160,6 +160,78 @@ impl Geom {
         (t <= max).then_some(t)
     }
 
+    /// Cast the rays `(os[j], us[j])` (unit directions) and lower each `best[j]` to this
+    /// shape's hit: `best[j] = t` wherever [`Geom::ray`]`(os[j], us[j], best[j])` is
+    /// `Some(t)`.
+    ///
+    /// The same arithmetic as [`Geom::ray`] (the same bits), written as selects rather than
+    /// branches: whether a sensor ray hits a shape is unpredictable, and a mispredicted
+    /// branch costs more than the rest of the cast.
+    // The negated comparisons mirror the branching casts' early returns, NaN included.
+    #[allow(clippy::neg_cmp_op_on_partial_ord)]
+    #[inline]
+    pub fn lower_hits(&self, os: &[V2], us: &[V2], best: &mut [f64]) {
+        let rays = os.iter().zip(us).zip(best);
+        match *self {
+            Geom::Segment { a, b } => {
+                let e = b - a;
+                for ((&o, &u), best) in rays {
+                    let den = u.cross(e);
+                    let ao = a - o;
+                    let t = ao.cross(e) / den;
+                    let s = ao.cross(u) / den;
+                    let hit = (den != 0.0) & (t >= 0.0) & (0.0..=1.0).contains(&s) & (t <= *best);
+                    *best = if hit { t } else { *best };
+                }
+            }
+            Geom::Circle { c, r } => {
+                let r2 = r * r;
+                for ((&o, &u), best) in rays {
+                    let oc = c - o;
+                    let b = oc.dot(u);
+                    let cc = oc.norm2() - r2;
+                    let disc = b * b - cc;
+                    let inside = cc <= 0.0;
+                    let t = if inside { 0.0 } else { b - disc.sqrt() };
+                    let hit = (inside | (!(b <= 0.0) & !(disc < 0.0))) & (t <= *best);
+                    *best = if hit { t } else { *best };
+                }
+            }
+            Geom::Box { c, half, rot } => {
+                for ((&o, &u), best) in rays {
+                    let lo = (o - c).unrot(rot);
+                    let lu = u.unrot(rot);
+                    let mut tmin = f64::NEG_INFINITY;
+                    let mut tmax = f64::INFINITY;
+                    let mut miss = false;
+                    for (p, d, h) in [(lo.x, lu.x, half.x), (lo.y, lu.y, half.y)] {
+                        // Parallel to this pair of faces: a miss if outside them, else no bound.
+                        let flat = d == 0.0;
+                        miss |= flat & (p.abs() > h);
+                        let inv = 1.0 / d;
+                        let (t1, t2) = ((-h - p) * inv, (h - p) * inv);
+                        let (a, b) = if t1 < t2 { (t1, t2) } else { (t2, t1) };
+                        tmin = if flat { tmin } else { tmin.max(a) };
+                        tmax = if flat { tmax } else { tmax.min(b) };
+                    }
+                    let t = tmin.max(0.0);
+                    let hit = !miss & !(tmax < t) & (t <= *best);
+                    *best = if hit { t } else { *best };
+                }
+            }
+        }
+    }
+
+    /// This shape seen from `o`, for casting many rays from there ([`FromOrigin::ray`]).
+    #[inline]
+    pub fn from_origin(&self, o: V2) -> FromOrigin {
+        match *self {
+            Geom::Segment { a, b } => FromOrigin::segment(o, a, b),
+            Geom::Circle { c, r } => FromOrigin::circle(o, c, r),
+            Geom::Box { c, half, rot } => FromOrigin::boxed(o, c, half, rot),
+        }
+    }
+
     /// The point of this shape closest to `p` and whether `p` lies inside it (discs and boxes).
     #[inline]
     pub fn closest(&self, p: V2) -> (V2, bool) {
@@ -214,63 +286,163 @@ pub fn closest_on_segment(p: V2, a: V2, b: V2) -> V2 {
     a + e * s
 }
 
+/// A shape seen from a ray origin `o`: the terms of its ray cast that do not depend on the
+/// ray's direction, computed once for a fan of rays from `o` (the camera's columns). The
+/// casts below are written in these terms, so a cast from a `FromOrigin` is the same
+/// arithmetic, and gives the same bits, as the direct one.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum FromOrigin {
+    /// A segment `a`–`b`.
+    Segment {
+        /// `b - a`.
+        e: V2,
+        /// `a - o`.
+        ao: V2,
+        /// `(a - o) × (b - a)`.
+        ao_x_e: f64,
+    },
+    /// A disc at `c` with radius `r`.
+    Circle {
+        /// `c - o`.
+        oc: V2,
+        /// `|c - o|² - r²`.
+        cc: f64,
+    },
+    /// An oriented box.
+    Box {
+        /// `o` in the box's frame.
+        lo: V2,
+        /// Half extents.
+        half: V2,
+        /// Orientation.
+        rot: V2,
+    },
+}
+
+impl FromOrigin {
+    #[inline(always)]
+    fn segment(o: V2, a: V2, b: V2) -> FromOrigin {
+        let e = b - a;
+        let ao = a - o;
+        FromOrigin::Segment {
+            e,
+            ao,
+            ao_x_e: ao.cross(e),
+        }
+    }
+
+    #[inline(always)]
+    fn circle(o: V2, c: V2, r: f64) -> FromOrigin {
+        let oc = c - o;
+        FromOrigin::Circle {
+            oc,
+            cc: oc.norm2() - r * r,
+        }
+    }
+
+    #[inline(always)]
+    fn boxed(o: V2, c: V2, half: V2, rot: V2) -> FromOrigin {
+        FromOrigin::Box {
+            lo: (o - c).unrot(rot),
+            half,
+            rot,
+        }
+    }
+
+    /// [`Geom::ray`] from the origin along the unit direction `u`.
+    #[inline]
+    pub fn ray(&self, u: V2, max: f64) -> Option<f64> {
+        let t = self.cast(u)?;
+        (t <= max).then_some(t)
+    }
+
+    /// The first hit along `u` at any distance.
+    #[inline(always)]
+    fn cast(&self, u: V2) -> Option<f64> {
+        match *self {
+            FromOrigin::Segment { e, ao, ao_x_e } => {
+                let den = u.cross(e);
+                if den == 0.0 {
+                    return None;
+                }
+                let t = ao_x_e / den;
+                let s = ao.cross(u) / den;
+                (t >= 0.0 && (0.0..=1.0).contains(&s)).then_some(t)
+            }
+            FromOrigin::Circle { oc, cc } => {
+                if cc <= 0.0 {
+                    return Some(0.0);
+                }
+                let b = oc.dot(u);
+                if b <= 0.0 {
+                    return None;
+                }
+                let disc = b * b - cc;
+                if disc < 0.0 {
+                    return None;
+                }
+                Some(b - disc.sqrt())
+            }
+            FromOrigin::Box { lo, half, rot } => {
+                let lu = u.unrot(rot);
+                let mut tmin = f64::NEG_INFINITY;
+                let mut tmax = f64::INFINITY;
+                for (p, d, h) in [(lo.x, lu.x, half.x), (lo.y, lu.y, half.y)] {
+                    if d == 0.0 {
+                        if p.abs() > h {
+                            return None;
+                        }
+                    } else {
+                        let inv = 1.0 / d;
+                        let (t1, t2) = ((-h - p) * inv, (h - p) * inv);
+                        let (a, b) = if t1 < t2 { (t1, t2) } else { (t2, t1) };
+                        tmin = tmin.max(a);
+                        tmax = tmax.min(b);
+                    }
+                }
+                if tmax < tmin.max(0.0) {
+                    return None;
+                }
+                Some(tmin.max(0.0))
+            }
+        }
+    }
+}
+
 /// Ray `o + t u` against the segment `a`–`b` (either side).
 #[inline]
 pub fn ray_segment(o: V2, u: V2, a: V2, b: V2) -> Option<f64> {
-    let e = b - a;
-    let den = u.cross(e);
-    if den == 0.0 {
-        return None;
-    }
-    let ao = a - o;
-    let t = ao.cross(e) / den;
-    let s = ao.cross(u) / den;
-    (t >= 0.0 && (0.0..=1.0).contains(&s)).then_some(t)
+    FromOrigin::segment(o, a, b).cast(u)
 }
 
 /// Ray `o + t u` (unit `u`) against the disc at `c` with radius `r`.
 #[inline]
 pub fn ray_circle(o: V2, u: V2, c: V2, r: f64) -> Option<f64> {
-    let oc = c - o;
-    let b = oc.dot(u);
-    let cc = oc.norm2() - r * r;
-    if cc <= 0.0 {
-        return Some(0.0);
-    }
-    if b <= 0.0 {
-        return None;
-    }
-    let disc = b * b - cc;
-    if disc < 0.0 {
-        return None;
-    }
-    Some(b - disc.sqrt())
+    FromOrigin::circle(o, c, r).cast(u)
+}
+
+/// Margin (m) of [`ray_may_meet_disc`]: far more than the rounding of the casts and the
+/// bounding circles, far less than anything that matters.
+const RAY_SKIN: f64 = 1e-9;
+
+/// Can the ray `o + t u` (unit `u`, `0 ≤ t ≤ max`) meet the disc at `c` with radius `r`?
+///
+/// A conservative pre-test for the exact casts: it says `false` only when the disc lies
+/// behind the origin, beyond `max` or beside the ray's line by more than [`RAY_SKIN`], so
+/// no shape inside the disc (a bounding circle) can be hit at a distance of at most `max`.
+/// Written as rejections so that a NaN falls through to the exact cast.
+#[inline]
+pub fn ray_may_meet_disc(o: V2, u: V2, c: V2, r: f64, max: f64) -> bool {
+    let rel = c - o;
+    let along = rel.dot(u);
+    let r = r + RAY_SKIN;
+    !(along < -r || along > max + r || rel.cross(u).abs() > r)
 }
 
 /// Ray `o + t u` against an oriented box (slab test in the box frame).
 #[inline]
 pub fn ray_box(o: V2, u: V2, c: V2, half: V2, rot: V2) -> Option<f64> {
-    let lo = (o - c).unrot(rot);
-    let lu = u.unrot(rot);
-    let mut tmin = f64::NEG_INFINITY;
-    let mut tmax = f64::INFINITY;
-    for (p, d, h) in [(lo.x, lu.x, half.x), (lo.y, lu.y, half.y)] {
-        if d == 0.0 {
-            if p.abs() > h {
-                return None;
-            }
-        } else {
-            let inv = 1.0 / d;
-            let (t1, t2) = ((-h - p) * inv, (h - p) * inv);
-            let (a, b) = if t1 < t2 { (t1, t2) } else { (t2, t1) };
-            tmin = tmin.max(a);
-            tmax = tmax.min(b);
-        }
-    }
-    if tmax < tmin.max(0.0) {
-        return None;
-    }
-    Some(tmin.max(0.0))
+    FromOrigin::boxed(o, c, half, rot).cast(u)
 }
 
 /// Does the moving point `p0 → p1` cross the segment `a`–`b`?
@@ -361,6 +533,89 @@ mod tests {
             }
         }
         assert!(hits > 5_000, "{hits}");
+    }
+
+    /// A cast from a [`FromOrigin`] gives exactly the bits of the direct cast.
+    #[test]
+    fn casts_from_an_origin_are_the_direct_casts() {
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        for _ in 0..20_000 {
+            let mut r = |lo: f64, hi: f64| rng.random_range(lo..hi);
+            let o = V2::new(r(-1.0, 1.0), r(-1.0, 1.0));
+            let c = V2::new(r(-0.5, 0.5), r(-0.5, 0.5));
+            let a = V2::new(r(-0.5, 0.5), r(-0.5, 0.5));
+            let shapes = [
+                Geom::Segment { a, b: c },
+                Geom::Circle { c, r: r(0.01, 0.3) },
+                Geom::Box {
+                    c,
+                    half: V2::new(r(0.01, 0.3), r(0.01, 0.3)),
+                    rot: V2::from_angle(r(-3.2, 3.2)),
+                },
+            ];
+            let max = r(0.0, 2.0);
+            for g in shapes {
+                let from = g.from_origin(o);
+                for u in [
+                    V2::from_angle(r(-3.2, 3.2)),
+                    V2::new(1.0, 0.0),
+                    V2::new(0.0, -1.0),
+                ] {
+                    let (x, y) = (g.ray(o, u, max), from.ray(u, max));
+                    assert_eq!(
+                        x.map(f64::to_bits),
+                        y.map(f64::to_bits),
+                        "{g:?} {o:?} {u:?}"
+                    );
+                }
+            }
+        }
+    }
+
+    /// [`Geom::lower_hits`] lowers exactly where [`Geom::ray`] hits, to the same bits.
+    #[test]
+    fn lowered_hits_are_the_casts() {
+        let mut rng = ChaCha8Rng::seed_from_u64(12);
+        for _ in 0..5_000 {
+            let mut r = |lo: f64, hi: f64| rng.random_range(lo..hi);
+            let c = V2::new(r(-0.5, 0.5), r(-0.5, 0.5));
+            let a = V2::new(r(-0.5, 0.5), r(-0.5, 0.5));
+            let shapes = [
+                Geom::Segment { a, b: c },
+                Geom::Circle { c, r: r(0.01, 0.3) },
+                Geom::Box {
+                    c,
+                    half: V2::new(r(0.01, 0.3), r(0.01, 0.3)),
+                    rot: V2::from_angle(r(-3.2, 3.2)),
+                },
+                Geom::Box {
+                    c,
+                    half: V2::new(0.1, 0.2),
+                    rot: V2::new(1.0, 0.0),
+                },
+            ];
+            let mut os = [V2::default(); 8];
+            let mut us = [V2::default(); 8];
+            let mut best = [0.0; 8];
+            for j in 0..8 {
+                os[j] = V2::new(r(-1.0, 1.0), r(-1.0, 1.0));
+                // Axis-aligned directions too (the casts' parallel cases).
+                us[j] = match j {
+                    0 => V2::new(1.0, 0.0),
+                    1 => V2::new(0.0, -1.0),
+                    _ => V2::from_angle(r(-3.2, 3.2)),
+                };
+                best[j] = r(0.0, 2.0);
+            }
+            for g in shapes {
+                let mut lowered = best;
+                g.lower_hits(&os, &us, &mut lowered);
+                for j in 0..8 {
+                    let want = g.ray(os[j], us[j], best[j]).unwrap_or(best[j]);
+                    assert_eq!(lowered[j].to_bits(), want.to_bits(), "{g:?} {j}");
+                }
+            }
+        }
     }
 
     fn grazing(g: &Geom, o: V2, u: V2) -> bool {

@@ -13,7 +13,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::epuck::{BODY_RADIUS, CONTACT_EPS, SUBSTEPS_PER_TICK};
-use crate::geom::{V2, ray_circle};
+use crate::geom::{V2, ray_circle, ray_may_meet_disc};
 use crate::scene::Scene;
 
 /// Which calibrated Webots lookup table the IR sensors use.
@@ -77,22 +77,16 @@ impl IrTable {
     /// looked up by index: the same piecewise-linear function, without a search.
     #[inline]
     pub fn lookup(self, d: f64) -> (f64, f64) {
-        let grid = match self {
-            IrTable::Old => &*GRID_OLD,
-            IrTable::New => &*GRID_NEW,
-        };
-        let x = d * (1.0 / GRID_STEP);
-        if x <= 0.0 {
-            return grid[0];
+        lookup_grid(self.grid(), d)
+    }
+
+    /// The table resampled on the 5 mm grid (see [`Self::lookup`]).
+    #[inline]
+    fn grid(self) -> &'static [(f64, f64)] {
+        match self {
+            IrTable::Old => &GRID_OLD,
+            IrTable::New => &GRID_NEW,
         }
-        let i = x as usize;
-        if i + 1 >= grid.len() {
-            return grid[grid.len() - 1];
-        }
-        let f = x - i as f64;
-        let (v0, n0) = grid[i];
-        let (v1, n1) = grid[i + 1];
-        (v0 + f * (v1 - v0), n0 + f * (n1 - n0))
     }
 
     /// [`Self::lookup`] by searching the rows (the reference the grid is built from).
@@ -125,6 +119,23 @@ impl IrTable {
 }
 
 const GRID_STEP: f64 = 0.005;
+
+/// [`IrTable::lookup`] on the table's resampled `grid`.
+#[inline]
+fn lookup_grid(grid: &[(f64, f64)], d: f64) -> (f64, f64) {
+    let x = d * (1.0 / GRID_STEP);
+    if x <= 0.0 {
+        return grid[0];
+    }
+    let i = x as usize;
+    if i + 1 >= grid.len() {
+        return grid[grid.len() - 1];
+    }
+    let f = x - i as f64;
+    let (v0, n0) = grid[i];
+    let (v1, n1) = grid[i + 1];
+    (v0 + f * (v1 - v0), n0 + f * (n1 - n0))
+}
 
 fn grid(table: IrTable) -> Vec<(f64, f64)> {
     let n = (table.range() / GRID_STEP).round() as usize;
@@ -260,6 +271,8 @@ const IR_ORIGIN_RADIUS: f64 = 0.034;
 pub(crate) const IR_REACH: f64 = IR_ORIGIN_RADIUS + 0.07 - BODY_RADIUS;
 /// Neighbour lists up to this long are filtered to the shapes in reach before the rays.
 const NEAR_CAP: usize = 32;
+/// The rays are cast this many at a time.
+const RAY_BLOCK: usize = 8;
 
 /// The sensor rays in the robot frame: `(origin, direction)` for each of ps0..ps7 and each
 /// of its `rays` rays, spread evenly over `aperture` (rad) when there is more than one.
@@ -343,10 +356,12 @@ impl Scene {
         zs: &[f64; 8],
     ) -> [u16; 8] {
         let range = table.range();
+        let grid = table.grid();
+        // What a ray that hits nothing within the range reads.
+        let (v_miss, n_miss) = lookup_grid(grid, range);
         let rb = &self.robots[i];
         let (p, h) = (rb.p, rb.h);
         let mut out = [0u16; 8];
-        let rb = &self.robots[i];
         let nbr: &[u32] = if rb.gap > IR_REACH { &[] } else { &rb.nbr };
         let robots_near = self
             .robots
@@ -383,49 +398,62 @@ impl Scene {
         // the average of equal values is only taken on the full path (rounding).
         if (!listed || (rays == 1 && nbr.is_empty())) && !robots_near && !movers_near {
             // Nothing within reach: every sensor reads the table's last row.
-            let (v, n) = table.lookup(range);
             for (s, z) in zs.iter().enumerate() {
-                out[s] = reading(v, n, *z);
+                out[s] = reading(v_miss, n_miss, *z);
             }
             return out;
         }
-        for (s, z) in zs.iter().enumerate() {
-            let mut value = 0.0;
-            let mut rel = 0.0;
-            for k in 0..rays {
-                let (pos, dir) = dirs[s * rays + k];
-                let o = p + pos.rot(h);
-                let u = dir.rot(h);
-                let mut best = range;
-                for &k in nbr {
-                    let st = &self.statics[k as usize];
-                    if st.active
-                        && let Some(t) = st.geom.ray(o, u, best)
-                    {
-                        best = t;
-                    }
+        // The rays in blocks of 8 (one block with one ray per sensor), shape by shape: each
+        // ray's hit is the nearest of the shapes' (a minimum, so the order does not matter).
+        let mut value = [0.0f64; 8];
+        let mut rel = [0.0f64; 8];
+        for (b, block) in dirs.chunks(RAY_BLOCK).enumerate() {
+            let m = block.len();
+            let mut os = [V2::default(); RAY_BLOCK];
+            let mut us = [V2::default(); RAY_BLOCK];
+            for (j, &(pos, dir)) in block.iter().enumerate() {
+                os[j] = p + pos.rot(h);
+                us[j] = dir.rot(h);
+            }
+            let mut best = [range; RAY_BLOCK];
+            for &k in nbr {
+                let st = &self.statics[k as usize];
+                if st.active {
+                    st.geom.lower_hits(&os[..m], &us[..m], &mut best[..m]);
                 }
-                for &k in &self.movers {
-                    if let Some(t) = self.statics[k].geom.ray(o, u, best) {
-                        best = t;
-                    }
-                }
+            }
+            for &k in &self.movers {
+                self.statics[k]
+                    .geom
+                    .lower_hits(&os[..m], &us[..m], &mut best[..m]);
+            }
+            for j in 0..m {
+                let (o, u) = (os[j], us[j]);
                 // A robot beyond `robots_near`'s distance is hit, if at all, beyond the range.
                 if robots_near {
-                    for (j, q) in self.robots.iter().enumerate() {
-                        if j != i
+                    for (r, q) in self.robots.iter().enumerate() {
+                        if r != i
+                            && ray_may_meet_disc(o, u, q.p, BODY_RADIUS, best[j])
                             && let Some(t) = ray_circle(o, u, q.p, BODY_RADIUS)
                         {
-                            best = best.min(t);
+                            best[j] = best[j].min(t);
                         }
                     }
                 }
-                let (v, n) = table.lookup(best);
-                value += v;
-                rel += n;
+                let (v, n) = if best[j] == range {
+                    (v_miss, n_miss)
+                } else {
+                    lookup_grid(grid, best[j])
+                };
+                // Sensor by sensor, its rays in order (the same sums).
+                let s = (b * RAY_BLOCK + j) / rays;
+                value[s] += v;
+                rel[s] += n;
             }
-            let inv = 1.0 / rays as f64;
-            out[s] = reading(value * inv, rel * inv, *z);
+        }
+        let inv = 1.0 / rays as f64;
+        for (s, z) in zs.iter().enumerate() {
+            out[s] = reading(value[s] * inv, rel[s] * inv, *z);
         }
         out
     }

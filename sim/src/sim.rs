@@ -263,9 +263,7 @@ impl Sim {
                 });
             }
         }
-        self.scene.movers = (0..self.scene.statics.len())
-            .filter(|&k| self.scene.statics[k].moving)
-            .collect();
+        self.scene.index_statics();
         #[cfg(feature = "rapier")]
         {
             self.rapier = (physics == Physics::Rapier)
