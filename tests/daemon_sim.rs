@@ -31,6 +31,7 @@ fn settings(runs: u32, state_path: Option<PathBuf>) -> LoopSettings {
         state_path,
         record_timing: false,
         wheel_origin: None,
+        wake_lead: None,
     }
 }
 

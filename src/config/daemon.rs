@@ -77,6 +77,10 @@ pub enum MissedTick {
     Delay,
 }
 
+fn yes() -> bool {
+    true
+}
+
 fn default_seeds() -> PathBuf {
     PathBuf::from(crate::seeds::BUILTIN)
 }
@@ -169,6 +173,12 @@ pub struct DaemonConfig {
     /// Missed-deadline policy of the loop timer.
     #[serde(default)]
     pub missed_tick: MissedTick,
+    /// Start each cycle on the 192 ms grid to within microseconds (real time only): the
+    /// timer wakes up to 1 ms early, as tokio's millisecond timer allows, and the loop spins
+    /// the rest (on average about 0.6 ms per cycle, 0.3 % of a core). `false`: start when
+    /// the timer fires, up to 1 ms late.
+    #[serde(default = "yes")]
+    pub precise_wake: bool,
     /// A run fails when it lasts longer than this (§6.4: 4000 s).
     #[serde(default = "default_max_run_time_s")]
     pub max_run_time_s: f64,
@@ -232,6 +242,7 @@ impl Default for DaemonConfig {
             fast: false,
             period_ms: default_period_ms(),
             missed_tick: MissedTick::default(),
+            precise_wake: true,
             max_run_time_s: default_max_run_time_s(),
             max_collisions: default_max_collisions(),
             rho: default_rho(),

@@ -106,6 +106,29 @@ pub struct LoopSettings {
     /// runtime), to put the ticks on tokio's 64 ms timer-wheel boundaries; `None`: no
     /// alignment. See [`aligned_start`].
     pub wheel_origin: Option<Instant>,
+    /// Real time only (never under a paused clock): start each cycle this long after its
+    /// timer's deadline, spinning for what is left after the wake-up. tokio wakes up to 1 ms
+    /// after a deadline (its timer counts whole milliseconds from the moment it parks), so
+    /// a fixed lead a little over 1 ms turns that lateness into a constant phase and the
+    /// cycles start on an exact 192 ms grid. `None`: a cycle starts when the timer fires.
+    pub wake_lead: Option<Duration>,
+}
+
+/// The [`LoopSettings::wake_lead`] the daemon uses: tokio's 1 ms resolution, its 100 µs
+/// rounding margin of [`aligned_start`], and 150 µs for the scheduler.
+pub const WAKE_LEAD: Duration = Duration::from_micros(1250);
+
+/// Busy-waits (yielding the CPU to other threads) until `target`; returns the instant the
+/// wait ended. Only for short waits on a running clock: under a paused tokio clock time
+/// does not move while a task spins.
+fn spin_until(target: Instant) -> Instant {
+    loop {
+        let now = Instant::now();
+        if now >= target {
+            return now;
+        }
+        std::thread::yield_now();
+    }
 }
 
 /// Granularity of the second level of tokio's timer wheel (64 slots of 1 ms).
@@ -761,7 +784,10 @@ impl<P: Pilot, R: RobotIo> Daemon<P, R> {
         tick: Instant,
     ) -> Result<(), Option<DaemonError>> {
         let tick_len = self.settings.tick;
-        let woke = Instant::now();
+        let (tick, woke) = match self.settings.wake_lead {
+            Some(lead) => (tick + lead, spin_until(tick + lead)),
+            None => (tick, Instant::now()),
+        };
         let late = woke.saturating_duration_since(tick);
         if late >= tick_len {
             let missed = (late.as_nanos() / tick_len.as_nanos()) as u64;
@@ -1144,6 +1170,7 @@ mod tests {
             state_path,
             record_timing: false,
             wheel_origin: None,
+            wake_lead: None,
         }
     }
 

@@ -192,6 +192,10 @@ pub fn loop_settings(
         state_path: d.state.clone(),
         record_timing,
         wheel_origin,
+        wake_lead: match pace {
+            Pace::Speed(_) if d.precise_wake => Some(super::engine::WAKE_LEAD),
+            _ => None,
+        },
     }
 }
 
@@ -676,4 +680,29 @@ pub fn spawn(
     opts: LaunchOptions,
 ) -> tokio::task::JoinHandle<Result<Finished, LaunchError>> {
     tokio::spawn(async move { run(&config, &mut control, opts).await })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The spin-to-the-grid lead is used on a running clock only: a paused (`--fast`) clock
+    /// does not move while the loop spins.
+    #[test]
+    fn the_wake_lead_is_for_real_time_only() {
+        let mut config = Config::default();
+        assert!(config.daemon.precise_wake);
+        let lead = |c: &Config, pace| loop_settings(c, pace, false, None).wake_lead;
+        assert_eq!(
+            lead(&config, Pace::Speed(1.0)),
+            Some(super::super::engine::WAKE_LEAD)
+        );
+        assert_eq!(
+            lead(&config, Pace::Speed(10.0)),
+            Some(super::super::engine::WAKE_LEAD)
+        );
+        assert_eq!(lead(&config, Pace::Fast), None);
+        config.daemon.precise_wake = false;
+        assert_eq!(lead(&config, Pace::Speed(1.0)), None);
+    }
 }
