@@ -313,6 +313,26 @@ fn strip(src: &str) -> String {
     blank_test_items(&out)
 }
 
+/// The index of the `}` that closes the first brace block at or after `from` (or, with
+/// `semicolon`, of a `;` met before any brace: an item without a body); `b.len()` if none.
+fn item_end(b: &[char], from: usize, semicolon: bool) -> usize {
+    let mut depth = 0usize;
+    for (j, &c) in b.iter().enumerate().skip(from) {
+        match c {
+            ';' if semicolon && depth == 0 => return j,
+            '{' => depth += 1,
+            '}' if depth > 0 => {
+                depth -= 1;
+                if depth == 0 {
+                    return j;
+                }
+            }
+            _ => {}
+        }
+    }
+    b.len()
+}
+
 /// Blanks each item that carries `#[cfg(test)]` (a `mod tests { … }`, a test-only `use` or
 /// `fn`), brace-matched on the already stripped source.
 fn blank_test_items(src: &str) -> String {
@@ -325,22 +345,7 @@ fn blank_test_items(src: &str) -> String {
             continue;
         }
         let start = i;
-        let mut j = i + pat.len();
-        let mut depth = 0usize;
-        while j < b.len() {
-            match b[j] {
-                ';' if depth == 0 => break,
-                '{' => depth += 1,
-                '}' => {
-                    depth -= 1;
-                    if depth == 0 {
-                        break;
-                    }
-                }
-                _ => {}
-            }
-            j += 1;
-        }
+        let j = item_end(&b, i + pat.len(), true);
         let end = (j + 1).min(b.len());
         for c in &mut b[start..end] {
             if *c != '\n' {
@@ -765,21 +770,7 @@ fn function_lengths(src: &str) -> Vec<(String, usize, usize)> {
             i = j;
             continue;
         }
-        let mut depth = 0;
-        let mut k = j;
-        while k < b.len() {
-            match b[k] {
-                '{' => depth += 1,
-                '}' => {
-                    depth -= 1;
-                    if depth == 0 {
-                        break;
-                    }
-                }
-                _ => {}
-            }
-            k += 1;
-        }
+        let k = item_end(&b, j, false);
         let (first, last) = (line_at(i), line_at(k.min(b.len() - 1)));
         out.push((name, first, last - first + 1));
         // Nested functions are counted inside their parent too; go on after the keyword.

@@ -535,24 +535,35 @@ mod tests {
         assert!(hits > 5_000, "{hits}");
     }
 
+    /// A segment, a circle, a rotated box and an axis-aligned one (the casts' parallel cases)
+    /// around the origin, drawn with `r(lo, hi)`.
+    fn random_shapes(r: &mut impl FnMut(f64, f64) -> f64) -> [Geom; 4] {
+        let c = V2::new(r(-0.5, 0.5), r(-0.5, 0.5));
+        let a = V2::new(r(-0.5, 0.5), r(-0.5, 0.5));
+        [
+            Geom::Segment { a, b: c },
+            Geom::Circle { c, r: r(0.01, 0.3) },
+            Geom::Box {
+                c,
+                half: V2::new(r(0.01, 0.3), r(0.01, 0.3)),
+                rot: V2::from_angle(r(-3.2, 3.2)),
+            },
+            Geom::Box {
+                c,
+                half: V2::new(0.1, 0.2),
+                rot: V2::new(1.0, 0.0),
+            },
+        ]
+    }
+
     /// A cast from a [`FromOrigin`] gives exactly the bits of the direct cast.
     #[test]
     fn casts_from_an_origin_are_the_direct_casts() {
         let mut rng = ChaCha8Rng::seed_from_u64(11);
         for _ in 0..20_000 {
             let mut r = |lo: f64, hi: f64| rng.random_range(lo..hi);
+            let shapes = random_shapes(&mut r);
             let o = V2::new(r(-1.0, 1.0), r(-1.0, 1.0));
-            let c = V2::new(r(-0.5, 0.5), r(-0.5, 0.5));
-            let a = V2::new(r(-0.5, 0.5), r(-0.5, 0.5));
-            let shapes = [
-                Geom::Segment { a, b: c },
-                Geom::Circle { c, r: r(0.01, 0.3) },
-                Geom::Box {
-                    c,
-                    half: V2::new(r(0.01, 0.3), r(0.01, 0.3)),
-                    rot: V2::from_angle(r(-3.2, 3.2)),
-                },
-            ];
             let max = r(0.0, 2.0);
             for g in shapes {
                 let from = g.from_origin(o);
@@ -578,22 +589,7 @@ mod tests {
         let mut rng = ChaCha8Rng::seed_from_u64(12);
         for _ in 0..5_000 {
             let mut r = |lo: f64, hi: f64| rng.random_range(lo..hi);
-            let c = V2::new(r(-0.5, 0.5), r(-0.5, 0.5));
-            let a = V2::new(r(-0.5, 0.5), r(-0.5, 0.5));
-            let shapes = [
-                Geom::Segment { a, b: c },
-                Geom::Circle { c, r: r(0.01, 0.3) },
-                Geom::Box {
-                    c,
-                    half: V2::new(r(0.01, 0.3), r(0.01, 0.3)),
-                    rot: V2::from_angle(r(-3.2, 3.2)),
-                },
-                Geom::Box {
-                    c,
-                    half: V2::new(0.1, 0.2),
-                    rot: V2::new(1.0, 0.0),
-                },
-            ];
+            let shapes = random_shapes(&mut r);
             let mut os = [V2::default(); 8];
             let mut us = [V2::default(); 8];
             let mut best = [0.0; 8];

@@ -42,22 +42,6 @@ pub enum TransportArg {
 }
 
 /// System on the command line (paper §6.4).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum SystemArg {
-    /// Seeded, idiotypic.
-    Sie,
-    /// Seeded, RL only.
-    Srl,
-    /// Unseeded, idiotypic.
-    Uie,
-    /// Unseeded, RL only.
-    Url,
-    /// Hand-designed controller.
-    Hdc,
-    /// No controller: follow ROS 2 cmd_vel (needs --ros2).
-    Teleop,
-}
-
 /// The config file and the robot to talk to: the flags the daemon and `epuckd check` share
 /// (resolved the same way by [`resolve`]).
 #[derive(Debug, Clone, Default, clap::Args)]
@@ -91,7 +75,7 @@ pub struct Args {
     pub seeds: Option<PathBuf>,
     /// Controller: seeded/unseeded × idiotypic/RL-only, or the hand-designed one.
     #[arg(long, value_enum)]
-    pub system: Option<SystemArg>,
+    pub system: Option<SystemKind>,
     /// Simulator world: a built-in name (pen, world3, ...) or a world TOML file.
     #[arg(long, value_name = "NAME|FILE")]
     pub world: Option<String>,
@@ -230,14 +214,7 @@ pub fn resolve(args: &Args) -> anyhow::Result<Resolved> {
         d.seeds = s.clone();
     }
     if let Some(s) = args.system {
-        d.system = match s {
-            SystemArg::Sie => SystemKind::Sie,
-            SystemArg::Srl => SystemKind::Srl,
-            SystemArg::Uie => SystemKind::Uie,
-            SystemArg::Url => SystemKind::Url,
-            SystemArg::Hdc => SystemKind::Hdc,
-            SystemArg::Teleop => SystemKind::Teleop,
-        };
+        d.system = s;
     }
     if let Some(w) = &args.world {
         d.world = w.clone();

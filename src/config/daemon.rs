@@ -14,8 +14,11 @@ use serde::{Deserialize, Serialize};
 
 use crate::frame::RobotModel;
 
-/// Which controller drives the robot (paper §6.4: the five systems compared).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+/// Which controller drives the robot (paper §6.4: the five systems compared). Also the
+/// `--system` value (`clap::ValueEnum`: the same lowercase names as in the file).
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default, clap::ValueEnum,
+)]
 #[serde(rename_all = "lowercase")]
 pub enum SystemKind {
     /// Seeded, idiotypic effects (the paper's main system).
