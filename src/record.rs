@@ -361,8 +361,10 @@ impl Sinks {
 }
 
 /// Keeps non-finite numbers out of the sinks: each field's last good values, and the fields
-/// already reported. Fields are named as the telemetry names them (`p`, `timings.latency_ms`,
-/// `pose.robot.x`, …); a slice is checked element by element against its own last values.
+/// already reported. Fields are named after the record's (`p`, `timings.latency_ms`,
+/// `pose.robot`, `run_end.summary`, …); a slice is checked element by element against its own
+/// last values, and the log line gives the first bad element's index (for `pose.robot`:
+/// 0 x, 1 y, 2 heading; for `run_end.summary`: 0 T, 1 q, 2 difference rate, 3 link-down s).
 #[derive(Debug, Default)]
 struct FiniteGuard {
     last: HashMap<&'static str, Vec<f64>>,
@@ -390,13 +392,18 @@ impl FiniteGuard {
         last.clone_from(&fixed);
         if !self.reported.contains(&field) {
             self.reported.push(field);
-            let bad = values
+            let (i, bad) = values
                 .iter()
-                .find(|v| !v.is_finite())
-                .copied()
-                .unwrap_or(0.0);
+                .enumerate()
+                .find(|(_, v)| !v.is_finite())
+                .map_or((0, 0.0), |(i, &v)| (i, v));
+            let at = if values.len() > 1 {
+                format!("[{i}]")
+            } else {
+                String::new()
+            };
             tracing::error!(
-                "{field}: not a finite number ({bad}); the sinks get its last good value \
+                "{field}{at}: not a finite number ({bad}); the sinks get its last good value \
                  instead (further non-finite values of {field} are not logged)"
             );
         }
