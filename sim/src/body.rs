@@ -28,6 +28,13 @@ pub trait Body {
     /// row-major, covering a horizontal field of view of `fov_rad` centred on the heading.
     fn camera(&mut self, width: u16, height: u16, fov_rad: f32) -> Vec<u16>;
 
+    /// [`Self::camera`] into `out` (cleared first), so that a caller taking an image every
+    /// cycle can reuse one buffer. The default copies [`Self::camera`]'s image.
+    fn camera_into(&mut self, width: u16, height: u16, fov_rad: f32, out: &mut Vec<u16>) {
+        out.clear();
+        out.extend(self.camera(width, height, fov_rad));
+    }
+
     /// Left and right step counters (full width; the firmware reports the low 16 bits).
     fn steps(&self) -> [i32; 2];
 

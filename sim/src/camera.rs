@@ -35,8 +35,10 @@ struct Column {
     u: V2,
     /// Distance to the nearest hit (the range if none).
     best: f64,
-    /// The hit's colour and height.
-    hit: Option<(u16, f64)>,
+    /// The hit's colour (0 without a hit).
+    colour: u16,
+    /// The hit's height (-∞ without a hit, so that no row sees it).
+    height: f64,
 }
 
 /// `x` as an integer in [`f64::total_cmp`]'s order (sorting by it is the same sort, with
@@ -78,9 +80,10 @@ impl Camera {
         }
         let nl = self.edges.1.rot(h).perp(); // inward normal of the left edge is -perp
         let nr = self.edges.2.rot(h).perp();
+        // Branch-free (`|`, not `||`): the same answer without a jump per edge.
         let outside = |c: V2, r: f64| {
             let rel = c - o;
-            wedge && (rel.dot(h) < -r || rel.dot(nl) > r || rel.dot(nr) < -r)
+            wedge & ((rel.dot(h) < -r) | (rel.dot(nl) > r) | (rel.dot(nr) < -r))
         };
         let cand = &mut self.cand;
         cand.clear();
@@ -127,7 +130,8 @@ impl Camera {
         cols.extend(dirs.iter().map(|d| Column {
             u: d.rot(h),
             best: range,
-            hit: None,
+            colour: 0,
+            height: f64::NEG_INFINITY,
         }));
         let mut worst = range;
         for &(key, k) in &self.cand {
@@ -141,17 +145,13 @@ impl Camera {
             // (conservative by a nanometre, so the hits are the same).
             let reach = s.br + 1e-9;
             let from: FromOrigin = s.geom.from_origin(o);
-            let mut hit_any = false;
-            for col in cols.iter_mut() {
-                if dmin >= col.best || rel.cross(col.u).abs() > reach {
-                    continue;
-                }
-                if let Some(t) = from.ray(col.u, col.best) {
-                    col.best = t;
-                    col.hit = Some((s.colour565, s.height));
-                    hit_any = true;
-                }
-            }
+            let hit = (s.colour565, s.height);
+            // One loop per shape kind, so the cast's kind is not dispatched per column.
+            let hit_any = match from {
+                FromOrigin::Segment { .. } => lower_cols(cols, dmin, rel, reach, hit, &from),
+                FromOrigin::Circle { .. } => lower_cols(cols, dmin, rel, reach, hit, &from),
+                FromOrigin::Box { .. } => lower_cols(cols, dmin, rel, reach, hit, &from),
+            };
             if hit_any {
                 worst = cols.iter().fold(f64::NEG_INFINITY, |m, c| m.max(c.best));
             }
@@ -163,13 +163,15 @@ impl Camera {
                     && t < col.best
                 {
                     col.best = t;
-                    col.hit = Some((rgb565(EPUCK_COLOUR), 0.05));
+                    col.colour = rgb565(EPUCK_COLOUR);
+                    col.height = 0.05;
                 }
             }
         }
     }
 
-    /// A `width × height` RGB565 image of `scene` seen by robot 0's camera over `fov`.
+    /// A `width × height` RGB565 image of `scene` seen by robot 0's camera over `fov`, into
+    /// `out` (cleared first; its allocation is reused).
     pub(crate) fn image(
         &mut self,
         scene: &Scene,
@@ -177,10 +179,12 @@ impl Camera {
         floor: u16,
         sky: u16,
         (width, height, fov): (u16, u16, f32),
-    ) -> Vec<u16> {
+        out: &mut Vec<u16>,
+    ) {
+        out.clear();
         let n = usize::from(width) * usize::from(height);
         if n == 0 {
-            return Vec::new();
+            return;
         }
         let dirs = self.dirs(width, fov);
         let rb = &scene.robots[0];
@@ -214,24 +218,49 @@ impl Camera {
         for (col, d) in self.cols.iter_mut().zip(&dirs) {
             col.best *= d.x;
         }
-        let mut img = vec![0u16; n];
-        for (line, &(slope, floor_at)) in img.chunks_exact_mut(usize::from(width)).zip(&self.rows.3)
-        {
-            for (px, col) in line.iter_mut().zip(&self.cols) {
+        out.reserve(n);
+        for &(slope, floor_at) in &self.rows.3 {
+            // What a row sees where neither the floor before the hit nor the hit is.
+            let beyond = if slope < 0.0 { floor } else { sky };
+            out.extend(self.cols.iter().map(|col| {
                 let fwd = col.best;
-                let (c, ht) = col.hit.unwrap_or((0, f64::NEG_INFINITY));
-                *px = if floor_at < fwd {
+                if floor_at < fwd {
                     floor
-                } else if cam_h + fwd * slope <= ht {
-                    c
-                } else if slope < 0.0 {
-                    floor
+                } else if cam_h + fwd * slope <= col.height {
+                    col.colour
                 } else {
-                    sky
-                };
-            }
+                    beyond
+                }
+            }));
         }
         self.dirs.2 = dirs;
-        img
     }
+}
+
+/// Lower every column of `cols` that the shape `from` hits nearer than its best to that hit,
+/// with the shape's `(colour, height)`; whether any was. A column is skipped when the
+/// shape's lower bound `dmin` cannot beat its best, or when its line passes beside the
+/// shape's bounding circle (centre `rel` from the origin, radius `reach`).
+#[inline(always)]
+fn lower_cols(
+    cols: &mut [Column],
+    dmin: f64,
+    rel: V2,
+    reach: f64,
+    (colour, height): (u16, f64),
+    from: &FromOrigin,
+) -> bool {
+    let mut hit_any = false;
+    for col in cols.iter_mut() {
+        if dmin >= col.best || rel.cross(col.u).abs() > reach {
+            continue;
+        }
+        if let Some(t) = from.ray(col.u, col.best) {
+            col.best = t;
+            col.colour = colour;
+            col.height = height;
+            hit_any = true;
+        }
+    }
+    hit_any
 }

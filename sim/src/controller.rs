@@ -169,6 +169,7 @@ pub fn drive<S: Body + Mission + ?Sized, R: Rng + ?Sized>(
     limit: Duration,
 ) -> (DriveEnd, u64) {
     let mut cycles = 0;
+    let mut img = Vec::new();
     loop {
         if sim.finished() {
             return (DriveEnd::Finished, cycles);
@@ -184,7 +185,7 @@ pub fn drive<S: Body + Mission + ?Sized, R: Rng + ?Sized>(
         let blue = if near {
             None
         } else {
-            let img = sim.camera(15, 3, 0.3);
+            sim.camera_into(15, 3, 0.3, &mut img);
             blue_offset(&img, 15)
         };
         let (l, r) = ctrl.step(&prox, blue, rng);

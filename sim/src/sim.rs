@@ -589,10 +589,17 @@ impl Body for Sim {
     }
 
     fn camera(&mut self, width: u16, height: u16, fov_rad: f32) -> Vec<u16> {
+        let mut img = Vec::new();
+        self.camera_into(width, height, fov_rad, &mut img);
+        img
+    }
+
+    fn camera_into(&mut self, width: u16, height: u16, fov_rad: f32, out: &mut Vec<u16>) {
         let floor = rgb565(self.world.floor_colour);
         let sky = rgb565(self.world.sky_colour);
+        let view = (width, height, fov_rad);
         self.camera
-            .image(&self.scene, &self.cfg, floor, sky, (width, height, fov_rad))
+            .image(&self.scene, &self.cfg, floor, sky, view, out);
     }
 
     fn steps(&self) -> [i32; 2] {
@@ -615,5 +622,20 @@ mod tests {
         assert_eq!(rgb565([255, 0, 0]), 0xF800);
         assert_eq!(rgb565([0, 255, 0]), 0x07E0);
         assert_eq!(SUBSTEP * SUBSTEPS_PER_TICK as u32, CONTROL_PERIOD);
+    }
+
+    /// `camera_into` clears a used buffer and fills it with exactly `camera`'s image.
+    #[test]
+    fn camera_into_reuses_a_buffer() {
+        let world = World::builtin("world2").expect("a built-in world");
+        let mut a = Sim::new(&world, 3);
+        let mut b = Sim::new(&world, 3);
+        let mut buf = vec![7u16; 100];
+        for (w, h, fov) in [(15, 3, 0.3), (4, 2, 1.2), (0, 3, 0.3), (15, 3, 0.3)] {
+            b.camera_into(w, h, fov, &mut buf);
+            assert_eq!(buf, a.camera(w, h, fov));
+            a.advance(CONTROL_PERIOD);
+            b.advance(CONTROL_PERIOD);
+        }
     }
 }

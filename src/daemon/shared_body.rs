@@ -66,6 +66,9 @@ impl<B: Body> Body for SharedBody<B> {
     fn camera(&mut self, width: u16, height: u16, fov_rad: f32) -> Vec<u16> {
         self.lock().camera(width, height, fov_rad)
     }
+    fn camera_into(&mut self, width: u16, height: u16, fov_rad: f32, out: &mut Vec<u16>) {
+        self.lock().camera_into(width, height, fov_rad, out);
+    }
     fn steps(&self) -> [i32; 2] {
         self.lock().steps()
     }

@@ -388,6 +388,9 @@ impl<B: Body> Body for SharedBody<B> {
     fn camera(&mut self, width: u16, height: u16, fov_rad: f32) -> Vec<u16> {
         self.with(|b| b.camera(width, height, fov_rad))
     }
+    fn camera_into(&mut self, width: u16, height: u16, fov_rad: f32, out: &mut Vec<u16>) {
+        self.with(|b| b.camera_into(width, height, fov_rad, out));
+    }
     fn steps(&self) -> [i32; 2] {
         self.with(|b| b.steps())
     }
