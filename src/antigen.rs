@@ -448,26 +448,41 @@ impl Perception {
     pub fn find_target(&self, image: &CameraImage) -> TargetView {
         let (w, h) = (usize::from(image.width), usize::from(image.height));
         let n = (w * h).min(image.rgb.len());
-        let blue: Vec<bool> = image.rgb[..n].iter().map(|&p| self.is_blue(p)).collect();
+        // Small images (the paper's 15×3) on the stack, larger ones on the heap: the same
+        // flood fill either way. Each pixel is pushed at most once, so `n` slots suffice.
+        let (mut blue_buf, mut label_buf, mut stack_buf) = ([false; 64], [false; 64], [0; 64]);
+        let (mut blue_vec, mut label_vec, mut stack_vec);
+        let (blue, label, stack): (&mut [bool], &mut [bool], &mut [usize]) = if n <= 64 {
+            (&mut blue_buf[..n], &mut label_buf[..n], &mut stack_buf[..n])
+        } else {
+            (blue_vec, label_vec, stack_vec) = (vec![false; n], vec![false; n], vec![0; n]);
+            (&mut blue_vec, &mut label_vec, &mut stack_vec)
+        };
+        for (b, &p) in blue.iter_mut().zip(&image.rgb[..n]) {
+            *b = self.is_blue(p);
+        }
+        let blue: &[bool] = blue;
         let blue_px = blue.iter().filter(|&&b| b).count() as u32;
-        let mut label = vec![false; n];
-        let mut stack = Vec::new();
         let mut best: Option<(u32, u64)> = None; // (pixels, sum of columns)
         for start in 0..n {
             if !blue[start] || label[start] {
                 continue;
             }
             label[start] = true;
-            stack.push(start);
+            stack[0] = start;
+            let mut sp = 1;
             let (mut count, mut col_sum) = (0u32, 0u64);
-            while let Some(p) = stack.pop() {
+            while sp > 0 {
+                sp -= 1;
+                let p = stack[sp];
                 count += 1;
                 let (x, y) = (p % w, p / w);
                 col_sum += x as u64;
                 let mut visit = |q: usize| {
                     if q < n && blue[q] && !label[q] {
                         label[q] = true;
-                        stack.push(q);
+                        stack[sp] = q;
+                        sp += 1;
                     }
                 };
                 if x > 0 {
@@ -637,6 +652,88 @@ mod tests {
             width: 15,
             height: 3,
             rgb,
+        }
+    }
+
+    /// The blob finder agrees with a plain breadth-first labelling on random images, small
+    /// (the stack path) and large (the heap path), with the tie rule (the first blob found
+    /// in pixel order wins among equals).
+    #[test]
+    fn find_target_matches_a_plain_labelling() {
+        use rand::{RngExt, SeedableRng};
+        let p = Perception::new(PerceptionConfig::default());
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        for case in 0..3000 {
+            let (w, h) = match case % 4 {
+                0 => (15u16, 3u16),
+                1 => (8, 8),
+                2 => (rng.random_range(1..12), rng.random_range(1..6)),
+                _ => (rng.random_range(9..20), rng.random_range(5..9)),
+            };
+            let n = usize::from(w) * usize::from(h);
+            let share = rng.random_range(0.0..1.0);
+            let rgb: Vec<[u8; 3]> = (0..n)
+                .map(|_| {
+                    if rng.random_bool(share) {
+                        [0, 0, 248]
+                    } else {
+                        [120, 120, 120]
+                    }
+                })
+                .collect();
+            let img = CameraImage {
+                width: w,
+                height: h,
+                rgb,
+            };
+            let (wu, hu) = (usize::from(w), usize::from(h));
+            let blue: Vec<bool> = img.rgb.iter().map(|&q| p.is_blue(q)).collect();
+            let mut comp = vec![usize::MAX; n];
+            let mut best: Option<(u32, u64)> = None;
+            for start in 0..n {
+                if !blue[start] || comp[start] != usize::MAX {
+                    continue;
+                }
+                let mut queue = std::collections::VecDeque::from([start]);
+                comp[start] = start;
+                let (mut count, mut sum) = (0u32, 0u64);
+                while let Some(q) = queue.pop_front() {
+                    count += 1;
+                    sum += (q % wu) as u64;
+                    let (x, y) = (q % wu, q / wu);
+                    let mut next = Vec::new();
+                    if x > 0 {
+                        next.push(q - 1);
+                    }
+                    if x + 1 < wu {
+                        next.push(q + 1);
+                    }
+                    if y > 0 {
+                        next.push(q - wu);
+                    }
+                    if y + 1 < hu {
+                        next.push(q + wu);
+                    }
+                    for r in next {
+                        if blue[r] && comp[r] == usize::MAX {
+                            comp[r] = start;
+                            queue.push_back(r);
+                        }
+                    }
+                }
+                if best.is_none_or(|(c, _)| count > c) {
+                    best = Some((count, sum));
+                }
+            }
+            let view = p.find_target(&img);
+            let blue_px = blue.iter().filter(|&&b| b).count() as u32;
+            assert_eq!(view.blue_px, blue_px, "case {case}");
+            assert_eq!(view.blob_px, best.map_or(0, |b| b.0), "case {case}");
+            assert_eq!(
+                view.centroid,
+                best.map(|(c, s)| s as f32 / c as f32),
+                "case {case}"
+            );
         }
     }
 
