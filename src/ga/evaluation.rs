@@ -34,6 +34,11 @@ use super::through_link::evaluate_through_link;
 // `run`; re-exported so `ga::evaluation::EvalConfig` and the others still name them.
 pub use super::run::{CameraSpec, CollisionCount, EvalConfig, RunReport};
 
+thread_local! {
+    /// [`sense`]'s RGB565 buffer, reused from cycle to cycle (one per evaluation thread).
+    static PIXELS: RefCell<Vec<u16>> = const { RefCell::new(Vec::new()) };
+}
+
 /// Read what `req` asks for from a simulated body into a frame.
 pub fn sense<B: Body + ?Sized>(
     body: &mut B,
@@ -52,14 +57,15 @@ pub fn sense<B: Body + ?Sized>(
         frame.steps = Some([i64::from(l), i64::from(r)]);
     }
     if req.camera {
-        let px = body.camera(camera.width, camera.height, camera.fov_rad);
-        let rgb = px
-            .iter()
-            .map(|&p| {
-                let [b0, b1] = p.to_be_bytes();
-                CameraImage::rgb565_to_rgb888(b0, b1)
-            })
-            .collect();
+        let rgb = PIXELS.with_borrow_mut(|px| {
+            body.camera_into(camera.width, camera.height, camera.fov_rad, px);
+            px.iter()
+                .map(|&p| {
+                    let [b0, b1] = p.to_be_bytes();
+                    CameraImage::rgb565_to_rgb888(b0, b1)
+                })
+                .collect()
+        });
         frame.image = Some(CameraImage {
             width: camera.width,
             height: camera.height,
