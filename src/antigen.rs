@@ -438,9 +438,10 @@ impl Perception {
     /// The blue test on one RGB888 pixel.
     pub fn is_blue(&self, [r, g, b]: [u8; 3]) -> bool {
         let d = u16::from(self.cfg.blue_dominance);
-        b >= self.cfg.blue_min
-            && u16::from(b) >= u16::from(r) + d
-            && u16::from(b) >= u16::from(g) + d
+        // `&`, not `&&`: no jump per test, the blob finder asks this of every pixel.
+        (b >= self.cfg.blue_min)
+            & (u16::from(b) >= u16::from(r) + d)
+            & (u16::from(b) >= u16::from(g) + d)
     }
 
     /// Blue-blob finding on one image: 4-connected components of blue pixels; the largest
@@ -462,9 +463,11 @@ impl Perception {
             *b = self.is_blue(p);
         }
         let blue: &[bool] = blue;
-        let blue_px = blue.iter().filter(|&&b| b).count() as u32;
+        let blue_px = blue.iter().map(|&b| u32::from(b)).sum::<u32>();
         let mut best: Option<(u32, u64)> = None; // (pixels, sum of columns)
-        for start in 0..n {
+        // Most images have no blue at all: no blob to look for.
+        let starts = if blue_px == 0 { 0 } else { n };
+        for start in 0..starts {
             if !blue[start] || label[start] {
                 continue;
             }
