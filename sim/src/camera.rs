@@ -10,7 +10,7 @@
 use crate::config::SimConfig;
 use crate::epuck::{BODY_RADIUS, EPUCK_COLOUR, rgb565};
 use crate::geom::{FromOrigin, V2, ray_circle};
-use crate::scene::{Scene, Static};
+use crate::scene::Scene;
 
 /// The camera's reused buffers and caches.
 #[derive(Debug, Clone, Default)]
@@ -87,33 +87,34 @@ impl Camera {
         };
         let cand = &mut self.cand;
         cand.clear();
-        // Kept sorted nearest first, ties by index (the order does not depend on the order
-        // the shapes are found in), so the columns meet the shapes nearest first. There
-        // are a handful.
-        let mut insert = |s: &Static, k: u32| {
-            let item = (total_key(s.geom.signed_distance(o).max(0.0)), k);
-            let mut j = cand.len();
-            cand.push(item);
-            while j > 0 && cand[j - 1] > item {
-                cand[j] = cand[j - 1];
-                j -= 1;
-            }
-            cand[j] = item;
-        };
+        // First the shapes in the wedge, then their distances in a loop of their own (no
+        // jump depends on a distance there, so the divisions and roots of successive shapes
+        // overlap), then sorted nearest first, ties by index (the order does not depend on
+        // the order the shapes are found in), so the columns meet the shapes nearest first.
+        // There are a handful.
         for b in &scene.view {
-            if outside(b.c, b.r) {
-                continue;
-            }
-            let s = &scene.statics[b.k as usize];
-            if s.active {
-                insert(s, b.k);
+            if !outside(b.c, b.r) && scene.statics[b.k as usize].active {
+                cand.push((0, b.k));
             }
         }
         for &k in &scene.movers {
             let s = &scene.statics[k];
             if s.visible && s.active && !outside(s.bc, s.br) {
-                insert(s, k as u32);
+                cand.push((0, k as u32));
             }
+        }
+        for item in cand.iter_mut() {
+            let s = &scene.statics[item.1 as usize];
+            item.0 = total_key(s.geom.signed_distance(o).max(0.0));
+        }
+        for i in 1..cand.len() {
+            let item = cand[i];
+            let mut j = i;
+            while j > 0 && cand[j - 1] > item {
+                cand[j] = cand[j - 1];
+                j -= 1;
+            }
+            cand[j] = item;
         }
     }
 
