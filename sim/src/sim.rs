@@ -19,7 +19,7 @@ use crate::contacts::PEN_TOL;
 use crate::controller::{Mission, WanderAvoid};
 use crate::geom::{Geom, V2};
 use crate::ir::{IrNoise, ray_dirs};
-use crate::kinematics::Arc;
+use crate::kinematics::ArcCache;
 #[cfg(feature = "rapier")]
 use crate::physics::Physics;
 #[cfg(feature = "rapier")]
@@ -70,6 +70,8 @@ pub struct Sim {
     ir_cache: Option<(u64, [u16; 8])>,
     ir_dirs: Vec<(V2, V2)>,
     camera: Camera,
+    /// The arcs of the wheel speeds seen so far (all robots share one unit).
+    arcs: ArcCache,
     sup: Supervisor,
     /// The rapier world of this run (rapier backend only).
     #[cfg(feature = "rapier")]
@@ -107,6 +109,7 @@ impl Sim {
             ir_cache: None,
             ir_dirs: ray_dirs(rays, cfg.ir_aperture_rad),
             camera: Camera::default(),
+            arcs: ArcCache::default(),
             sup: Supervisor::default(),
             #[cfg(feature = "rapier")]
             rapier: None,
@@ -396,7 +399,7 @@ impl Sim {
             return;
         }
         rb.wheels = (l, r);
-        rb.arc = Arc::new(l, r, self.cfg.speed_unit.rad_per_unit());
+        rb.arc = self.arcs.get(l, r, self.cfg.speed_unit.rad_per_unit());
     }
 
     fn substep(&mut self) {
