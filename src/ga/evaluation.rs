@@ -110,11 +110,9 @@ pub fn evaluate_direct(
     let mut sim = Sim::with_config(world, sim_seed, sim_cfg);
     let mut ctl = LtlController::new(robot, &cfg.ltl, limits, knobs, ctl_seed);
     let limit = Duration::from_secs_f64(knobs.time_limit_s);
-    loop {
-        let st = sim.supervisor();
-        if st.finished || st.sim_time >= limit {
-            break;
-        }
+    // `finished` and `sim_time` rather than the whole `supervisor()` status, which also
+    // works out the pose and the target gap.
+    while !sim.finished() && sim.sim_time() < limit {
         direct_cycle(&mut ctl, &mut sim, &cfg.camera);
     }
     sim.set_wheel_speeds(0, 0);
