@@ -444,48 +444,84 @@ impl Perception {
             & (u16::from(b) >= u16::from(g) + d)
     }
 
-    /// Blue-blob finding on one image: 4-connected components of blue pixels; the largest
-    /// (lowest first pixel on ties) is the target candidate.
-    pub fn find_target(&self, image: &CameraImage) -> TargetView {
-        let (w, h) = (usize::from(image.width), usize::from(image.height));
-        let n = (w * h).min(image.rgb.len());
-        // Small images (the paper's 15×3) on the stack, larger ones on the heap: the same
-        // flood fill either way. Each pixel is pushed at most once, so `n` slots suffice.
-        let (mut blue_buf, mut label_buf, mut stack_buf) = ([false; 64], [false; 64], [0; 64]);
-        let (mut blue_vec, mut label_vec, mut stack_vec);
-        let (blue, label, stack): (&mut [bool], &mut [bool], &mut [usize]) = if n <= 64 {
-            (&mut blue_buf[..n], &mut label_buf[..n], &mut stack_buf[..n])
-        } else {
-            (blue_vec, label_vec, stack_vec) = (vec![false; n], vec![false; n], vec![0; n]);
-            (&mut blue_vec, &mut label_vec, &mut stack_vec)
-        };
-        for (b, &p) in blue.iter_mut().zip(&image.rgb[..n]) {
-            *b = self.is_blue(p);
+    /// [`Self::find_target`]'s blob search for an image of at most 64 pixels (`n`, rows of
+    /// `w`), on bit masks: the blue pixel count and `(pixels, sum of columns)` of the
+    /// largest 4-connected blob, the first in pixel order among equals.
+    fn blobs_in_bits(&self, image: &CameraImage, w: usize, n: usize) -> (u32, Option<(u32, u64)>) {
+        let mut blue = 0u64;
+        for (i, &p) in image.rgb[..n].iter().enumerate() {
+            blue |= u64::from(self.is_blue(p)) << i;
         }
-        let blue: &[bool] = blue;
-        let blue_px = blue.iter().map(|&b| u32::from(b)).sum::<u32>();
+        if blue == 0 {
+            return (0, None);
+        }
+        // Pixel masks: the first and the last column, and each column.
+        let (mut first, mut last) = (0u64, 0u64);
+        let mut cols = [0u64; 64];
+        for i in 0..n {
+            let x = i % w;
+            cols[x] |= 1 << i;
+            first |= u64::from(x == 0) << i;
+            last |= u64::from(x + 1 == w) << i;
+        }
+        let shift = u32::try_from(w).unwrap_or(u32::MAX);
+        let mut best: Option<(u32, u64)> = None;
+        let mut rest = blue;
+        while rest != 0 {
+            // The blob of the lowest pixel not yet in one, grown until it stops.
+            let mut blob = rest & rest.wrapping_neg();
+            loop {
+                let grown = blob
+                    | ((blob << 1) & !first)
+                    | ((blob >> 1) & !last)
+                    | blob.checked_shl(shift).unwrap_or(0)
+                    | blob.checked_shr(shift).unwrap_or(0);
+                let grown = grown & blue;
+                if grown == blob {
+                    break;
+                }
+                blob = grown;
+            }
+            rest &= !blob;
+            let count = blob.count_ones();
+            let col_sum = (cols[..w.min(64)].iter().enumerate())
+                .map(|(x, &c)| x as u64 * u64::from((blob & c).count_ones()))
+                .sum();
+            if best.is_none_or(|(c, _)| count > c) {
+                best = Some((count, col_sum));
+            }
+        }
+        (blue.count_ones(), best)
+    }
+
+    /// [`Self::blobs_in_bits`] for any size (`n` pixels, rows of `w`, `h` rows): a flood fill.
+    fn blobs_in_vecs(
+        &self,
+        image: &CameraImage,
+        w: usize,
+        h: usize,
+        n: usize,
+    ) -> (u32, Option<(u32, u64)>) {
+        let blue: Vec<bool> = image.rgb[..n].iter().map(|&p| self.is_blue(p)).collect();
+        let blue_px = blue.iter().filter(|&&b| b).count() as u32;
+        let mut label = vec![false; n];
+        let mut stack = Vec::new();
         let mut best: Option<(u32, u64)> = None; // (pixels, sum of columns)
-        // Most images have no blue at all: no blob to look for.
-        let starts = if blue_px == 0 { 0 } else { n };
-        for start in 0..starts {
+        for start in 0..n {
             if !blue[start] || label[start] {
                 continue;
             }
             label[start] = true;
-            stack[0] = start;
-            let mut sp = 1;
+            stack.push(start);
             let (mut count, mut col_sum) = (0u32, 0u64);
-            while sp > 0 {
-                sp -= 1;
-                let p = stack[sp];
+            while let Some(p) = stack.pop() {
                 count += 1;
                 let (x, y) = (p % w, p / w);
                 col_sum += x as u64;
                 let mut visit = |q: usize| {
                     if q < n && blue[q] && !label[q] {
                         label[q] = true;
-                        stack[sp] = q;
-                        sp += 1;
+                        stack.push(q);
                     }
                 };
                 if x > 0 {
@@ -505,6 +541,20 @@ impl Perception {
                 best = Some((count, col_sum));
             }
         }
+        (blue_px, best)
+    }
+
+    /// Blue-blob finding on one image: 4-connected components of blue pixels; the largest
+    /// (lowest first pixel on ties) is the target candidate.
+    pub fn find_target(&self, image: &CameraImage) -> TargetView {
+        let (w, h) = (usize::from(image.width), usize::from(image.height));
+        let n = (w * h).min(image.rgb.len());
+        // (pixels, sum of columns) of the largest blob.
+        let (blue_px, best) = if n <= 64 {
+            self.blobs_in_bits(image, w, n)
+        } else {
+            self.blobs_in_vecs(image, w, h, n)
+        };
         let (blob_px, centroid) = match best {
             Some((c, s)) => (c, Some(s as f32 / c as f32)),
             None => (0, None),
