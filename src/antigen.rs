@@ -448,18 +448,24 @@ impl Perception {
     /// `w`), on bit masks: the blue pixel count and `(pixels, sum of columns)` of the
     /// largest 4-connected blob, the first in pixel order among equals.
     fn blobs_in_bits(&self, image: &CameraImage, w: usize, n: usize) -> (u32, Option<(u32, u64)>) {
-        let mut blue = 0u64;
-        for (i, &p) in image.rgb[..n].iter().enumerate() {
-            blue |= u64::from(self.is_blue(p)) << i;
+        // The test into flags first (a loop without a carried dependency), bits only for an
+        // image with blue (most have none).
+        let mut flags = [false; 64];
+        for (f, &p) in flags.iter_mut().zip(&image.rgb[..n]) {
+            *f = self.is_blue(p);
         }
-        if blue == 0 {
+        let blue_px = flags.iter().map(|&b| u32::from(b)).sum::<u32>();
+        if blue_px == 0 {
             return (0, None);
+        }
+        let mut blue = 0u64;
+        for (i, &f) in flags[..n].iter().enumerate() {
+            blue |= u64::from(f) << i;
         }
         // Pixel masks: the first and the last column, and each column.
         let (mut first, mut last) = (0u64, 0u64);
         let mut cols = [0u64; 64];
-        for i in 0..n {
-            let x = i % w;
+        for (i, x) in (0..n).zip((0..w).cycle()) {
             cols[x] |= 1 << i;
             first |= u64::from(x == 0) << i;
             last |= u64::from(x + 1 == w) << i;
@@ -491,7 +497,7 @@ impl Perception {
                 best = Some((count, col_sum));
             }
         }
-        (blue.count_ones(), best)
+        (blue_px, best)
     }
 
     /// [`Self::blobs_in_bits`] for any size (`n` pixels, rows of `w`, `h` rows): a flood fill.
