@@ -41,6 +41,9 @@ struct Column {
     height: f64,
 }
 
+/// The view bounds are tested against the wedge this many at a time.
+const WEDGE_BLOCK: usize = 32;
+
 /// `x` as an integer in [`f64::total_cmp`]'s order (sorting by it is the same sort, with
 /// cheaper comparisons); [`from_total_key`] undoes it.
 fn total_key(x: f64) -> i64 {
@@ -92,10 +95,25 @@ impl Camera {
         // overlap), then sorted nearest first, ties by index (the order does not depend on
         // the order the shapes are found in), so the columns meet the shapes nearest first.
         // There are a handful.
-        for b in &scene.view {
-            if !outside(b.c, b.r) && scene.statics[b.k as usize].active {
-                cand.push((0, b.k));
+        // The wedge test a block at a time into flags (a loop over plain arrays without
+        // jumps), then the candidates from the flags.
+        let view = &scene.view;
+        let mut start = 0;
+        while start < view.k.len() {
+            let end = (start + WEDGE_BLOCK).min(view.k.len());
+            let mut out = [false; WEDGE_BLOCK];
+            let bounds = (view.x[start..end].iter())
+                .zip(&view.y[start..end])
+                .zip(&view.r[start..end]);
+            for (flag, ((&x, &y), &r)) in out.iter_mut().zip(bounds) {
+                *flag = outside(V2::new(x, y), r);
             }
+            for (&flag, &k) in out.iter().zip(&view.k[start..end]) {
+                if !flag && scene.statics[k as usize].active {
+                    cand.push((0, k));
+                }
+            }
+            start = end;
         }
         for &k in &scene.movers {
             let s = &scene.statics[k];

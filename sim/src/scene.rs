@@ -170,15 +170,21 @@ pub(crate) struct Scene {
     /// The bounding circles of the visible statics that do not move, packed for the camera's
     /// wedge test (built by [`Scene::index_statics`]; whether each is active is read from
     /// the static).
-    pub(crate) view: Vec<ViewBound>,
+    pub(crate) view: ViewBounds,
 }
 
-/// A visible, unmoving static's bounding circle and index (see [`Scene::view`]).
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct ViewBound {
-    pub(crate) c: V2,
-    pub(crate) r: f64,
-    pub(crate) k: u32,
+/// The bounding circles of the visible, unmoving statics (see [`Scene::view`]) as columns,
+/// so that the camera's wedge test runs over plain arrays of numbers.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct ViewBounds {
+    /// Centre x of each.
+    pub(crate) x: Vec<f64>,
+    /// Centre y of each.
+    pub(crate) y: Vec<f64>,
+    /// Radius of each.
+    pub(crate) r: Vec<f64>,
+    /// The static's index.
+    pub(crate) k: Vec<u32>,
 }
 
 /// The world's fixed shapes for one run (walls in pieces, boxes, cylinders, markers, doors):
@@ -279,14 +285,19 @@ impl Scene {
         self.movers = (0..self.statics.len())
             .filter(|&k| self.statics[k].moving)
             .collect();
-        self.view = (self.statics.iter().enumerate())
-            .filter(|(_, s)| s.visible && !s.moving)
-            .map(|(k, s)| ViewBound {
-                c: s.bc,
-                r: s.br,
-                k: k as u32,
-            })
-            .collect();
+        let view = &mut self.view;
+        view.x.clear();
+        view.y.clear();
+        view.r.clear();
+        view.k.clear();
+        for (k, s) in self.statics.iter().enumerate() {
+            if s.visible && !s.moving {
+                view.x.push(s.bc.x);
+                view.y.push(s.bc.y);
+                view.r.push(s.br);
+                view.k.push(k as u32);
+            }
+        }
     }
 
     /// Is a disc of radius `r` at `p` clear of everything solid by `gap`?
