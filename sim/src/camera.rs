@@ -283,3 +283,55 @@ fn lower_cols(
     }
     hit_any
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::physics::Physics;
+    use crate::scene::{Robot, fixed_statics};
+    use crate::world::World;
+    use rand::{RngExt, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// The candidates are exactly the active visible statics whose bounding circle a plain
+    /// scan finds in the wedge (more of them than one block of the test), nearest first.
+    #[test]
+    fn candidates_are_a_plain_scan_of_the_wedge() {
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        for name in ["world1", "world2"] {
+            let world = World::builtin(name).expect("a built-in world");
+            let mut scene = Scene {
+                statics: fixed_statics(&world, Physics::Kinematic).0,
+                robots: vec![Robot::new(V2::default(), 0.0)],
+                ..Scene::default()
+            };
+            // Some doors closed, some open.
+            for s in scene.statics.iter_mut().step_by(3) {
+                s.active = !s.active;
+            }
+            scene.index_statics();
+            assert!(scene.view.k.len() > WEDGE_BLOCK, "{name}");
+            let mut cam = Camera::default();
+            for _ in 0..2000 {
+                let o = V2::new(rng.random_range(-0.5..3.5), rng.random_range(-0.5..1.5));
+                let h = V2::from_angle(rng.random_range(-3.2..3.2));
+                let half = rng.random_range(0.05..1.6);
+                cam.edges.0 = None;
+                cam.gather(&scene, o, h, (half, half.to_bits() as u32));
+                let (l, r) = (V2::from_angle(half), V2::from_angle(-half));
+                let (nl, nr) = (l.rot(h).perp(), r.rot(h).perp());
+                let mut want: Vec<(i64, u32)> = (scene.statics.iter().enumerate())
+                    .filter(|(_, s)| {
+                        let rel = s.bc - o;
+                        let (r, c) = (s.br, half < 1.5);
+                        let out = c && (rel.dot(h) < -r || rel.dot(nl) > r || rel.dot(nr) < -r);
+                        s.visible && s.active && !s.moving && !out
+                    })
+                    .map(|(k, s)| (total_key(s.geom.signed_distance(o).max(0.0)), k as u32))
+                    .collect();
+                want.sort();
+                assert_eq!(cam.cand, want, "{name} {o:?} {h:?} {half}");
+            }
+        }
+    }
+}
