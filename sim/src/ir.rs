@@ -446,7 +446,12 @@ impl Scene {
                     lookup_grid(grid, best[j])
                 };
                 // Sensor by sensor, its rays in order (the same sums).
-                let s = (b * RAY_BLOCK + j) / rays;
+                // (No integer division for the usual one ray per sensor.)
+                let s = if rays == 1 {
+                    b * RAY_BLOCK + j
+                } else {
+                    (b * RAY_BLOCK + j) / rays
+                };
                 value[s] += v;
                 rel[s] += n;
             }
