@@ -438,16 +438,76 @@ impl Perception {
     /// The blue test on one RGB888 pixel.
     pub fn is_blue(&self, [r, g, b]: [u8; 3]) -> bool {
         let d = u16::from(self.cfg.blue_dominance);
-        b >= self.cfg.blue_min
-            && u16::from(b) >= u16::from(r) + d
-            && u16::from(b) >= u16::from(g) + d
+        // `&`, not `&&`: no jump per test, the blob finder asks this of every pixel.
+        (b >= self.cfg.blue_min)
+            & (u16::from(b) >= u16::from(r) + d)
+            & (u16::from(b) >= u16::from(g) + d)
     }
 
-    /// Blue-blob finding on one image: 4-connected components of blue pixels; the largest
-    /// (lowest first pixel on ties) is the target candidate.
-    pub fn find_target(&self, image: &CameraImage) -> TargetView {
-        let (w, h) = (usize::from(image.width), usize::from(image.height));
-        let n = (w * h).min(image.rgb.len());
+    /// [`Self::find_target`]'s blob search for an image of at most 64 pixels (`n`, rows of
+    /// `w`), on bit masks: the blue pixel count and `(pixels, sum of columns)` of the
+    /// largest 4-connected blob, the first in pixel order among equals.
+    fn blobs_in_bits(&self, image: &CameraImage, w: usize, n: usize) -> (u32, Option<(u32, u64)>) {
+        // The test into flags first (a loop without a carried dependency), bits only for an
+        // image with blue (most have none).
+        let mut flags = [false; 64];
+        for (f, &p) in flags.iter_mut().zip(&image.rgb[..n]) {
+            *f = self.is_blue(p);
+        }
+        let blue_px = flags.iter().map(|&b| u32::from(b)).sum::<u32>();
+        if blue_px == 0 {
+            return (0, None);
+        }
+        let mut blue = 0u64;
+        for (i, &f) in flags[..n].iter().enumerate() {
+            blue |= u64::from(f) << i;
+        }
+        // Pixel masks: the first and the last column, and each column.
+        let (mut first, mut last) = (0u64, 0u64);
+        let mut cols = [0u64; 64];
+        for (i, x) in (0..n).zip((0..w).cycle()) {
+            cols[x] |= 1 << i;
+            first |= u64::from(x == 0) << i;
+            last |= u64::from(x + 1 == w) << i;
+        }
+        let shift = u32::try_from(w).unwrap_or(u32::MAX);
+        let mut best: Option<(u32, u64)> = None;
+        let mut rest = blue;
+        while rest != 0 {
+            // The blob of the lowest pixel not yet in one, grown until it stops.
+            let mut blob = rest & rest.wrapping_neg();
+            loop {
+                let grown = blob
+                    | ((blob << 1) & !first)
+                    | ((blob >> 1) & !last)
+                    | blob.checked_shl(shift).unwrap_or(0)
+                    | blob.checked_shr(shift).unwrap_or(0);
+                let grown = grown & blue;
+                if grown == blob {
+                    break;
+                }
+                blob = grown;
+            }
+            rest &= !blob;
+            let count = blob.count_ones();
+            let col_sum = (cols[..w.min(64)].iter().enumerate())
+                .map(|(x, &c)| x as u64 * u64::from((blob & c).count_ones()))
+                .sum();
+            if best.is_none_or(|(c, _)| count > c) {
+                best = Some((count, col_sum));
+            }
+        }
+        (blue_px, best)
+    }
+
+    /// [`Self::blobs_in_bits`] for any size (`n` pixels, rows of `w`, `h` rows): a flood fill.
+    fn blobs_in_vecs(
+        &self,
+        image: &CameraImage,
+        w: usize,
+        h: usize,
+        n: usize,
+    ) -> (u32, Option<(u32, u64)>) {
         let blue: Vec<bool> = image.rgb[..n].iter().map(|&p| self.is_blue(p)).collect();
         let blue_px = blue.iter().filter(|&&b| b).count() as u32;
         let mut label = vec![false; n];
@@ -487,6 +547,20 @@ impl Perception {
                 best = Some((count, col_sum));
             }
         }
+        (blue_px, best)
+    }
+
+    /// Blue-blob finding on one image: 4-connected components of blue pixels; the largest
+    /// (lowest first pixel on ties) is the target candidate.
+    pub fn find_target(&self, image: &CameraImage) -> TargetView {
+        let (w, h) = (usize::from(image.width), usize::from(image.height));
+        let n = (w * h).min(image.rgb.len());
+        // (pixels, sum of columns) of the largest blob.
+        let (blue_px, best) = if n <= 64 {
+            self.blobs_in_bits(image, w, n)
+        } else {
+            self.blobs_in_vecs(image, w, h, n)
+        };
         let (blob_px, centroid) = match best {
             Some((c, s)) => (c, Some(s as f32 / c as f32)),
             None => (0, None),
@@ -637,6 +711,88 @@ mod tests {
             width: 15,
             height: 3,
             rgb,
+        }
+    }
+
+    /// The blob finder agrees with a plain breadth-first labelling on random images, small
+    /// (the stack path) and large (the heap path), with the tie rule (the first blob found
+    /// in pixel order wins among equals).
+    #[test]
+    fn find_target_matches_a_plain_labelling() {
+        use rand::{RngExt, SeedableRng};
+        let p = Perception::new(PerceptionConfig::default());
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        for case in 0..3000 {
+            let (w, h) = match case % 4 {
+                0 => (15u16, 3u16),
+                1 => (8, 8),
+                2 => (rng.random_range(1..12), rng.random_range(1..6)),
+                _ => (rng.random_range(9..20), rng.random_range(5..9)),
+            };
+            let n = usize::from(w) * usize::from(h);
+            let share = rng.random_range(0.0..1.0);
+            let rgb: Vec<[u8; 3]> = (0..n)
+                .map(|_| {
+                    if rng.random_bool(share) {
+                        [0, 0, 248]
+                    } else {
+                        [120, 120, 120]
+                    }
+                })
+                .collect();
+            let img = CameraImage {
+                width: w,
+                height: h,
+                rgb,
+            };
+            let (wu, hu) = (usize::from(w), usize::from(h));
+            let blue: Vec<bool> = img.rgb.iter().map(|&q| p.is_blue(q)).collect();
+            let mut comp = vec![usize::MAX; n];
+            let mut best: Option<(u32, u64)> = None;
+            for start in 0..n {
+                if !blue[start] || comp[start] != usize::MAX {
+                    continue;
+                }
+                let mut queue = std::collections::VecDeque::from([start]);
+                comp[start] = start;
+                let (mut count, mut sum) = (0u32, 0u64);
+                while let Some(q) = queue.pop_front() {
+                    count += 1;
+                    sum += (q % wu) as u64;
+                    let (x, y) = (q % wu, q / wu);
+                    let mut next = Vec::new();
+                    if x > 0 {
+                        next.push(q - 1);
+                    }
+                    if x + 1 < wu {
+                        next.push(q + 1);
+                    }
+                    if y > 0 {
+                        next.push(q - wu);
+                    }
+                    if y + 1 < hu {
+                        next.push(q + wu);
+                    }
+                    for r in next {
+                        if blue[r] && comp[r] == usize::MAX {
+                            comp[r] = start;
+                            queue.push_back(r);
+                        }
+                    }
+                }
+                if best.is_none_or(|(c, _)| count > c) {
+                    best = Some((count, sum));
+                }
+            }
+            let view = p.find_target(&img);
+            let blue_px = blue.iter().filter(|&&b| b).count() as u32;
+            assert_eq!(view.blue_px, blue_px, "case {case}");
+            assert_eq!(view.blob_px, best.map_or(0, |b| b.0), "case {case}");
+            assert_eq!(
+                view.centroid,
+                best.map(|(c, s)| s as f32 / c as f32),
+                "case {case}"
+            );
         }
     }
 

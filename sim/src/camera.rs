@@ -10,7 +10,7 @@
 use crate::config::SimConfig;
 use crate::epuck::{BODY_RADIUS, EPUCK_COLOUR, rgb565};
 use crate::geom::{FromOrigin, V2, ray_circle};
-use crate::scene::{Scene, Static};
+use crate::scene::Scene;
 
 /// The camera's reused buffers and caches.
 #[derive(Debug, Clone, Default)]
@@ -35,9 +35,14 @@ struct Column {
     u: V2,
     /// Distance to the nearest hit (the range if none).
     best: f64,
-    /// The hit's colour and height.
-    hit: Option<(u16, f64)>,
+    /// The hit's colour (0 without a hit).
+    colour: u16,
+    /// The hit's height (-∞ without a hit, so that no row sees it).
+    height: f64,
 }
+
+/// The view bounds are tested against the wedge this many at a time.
+const WEDGE_BLOCK: usize = 32;
 
 /// `x` as an integer in [`f64::total_cmp`]'s order (sorting by it is the same sort, with
 /// cheaper comparisons); [`from_total_key`] undoes it.
@@ -78,39 +83,56 @@ impl Camera {
         }
         let nl = self.edges.1.rot(h).perp(); // inward normal of the left edge is -perp
         let nr = self.edges.2.rot(h).perp();
+        // Branch-free (`|`, not `||`): the same answer without a jump per edge.
         let outside = |c: V2, r: f64| {
             let rel = c - o;
-            wedge && (rel.dot(h) < -r || rel.dot(nl) > r || rel.dot(nr) < -r)
+            wedge & ((rel.dot(h) < -r) | (rel.dot(nl) > r) | (rel.dot(nr) < -r))
         };
         let cand = &mut self.cand;
         cand.clear();
-        // Kept sorted nearest first, ties by index (the order does not depend on the order
-        // the shapes are found in), so the columns meet the shapes nearest first. There
-        // are a handful.
-        let mut insert = |s: &Static, k: u32| {
-            let item = (total_key(s.geom.signed_distance(o).max(0.0)), k);
-            let mut j = cand.len();
-            cand.push(item);
+        // First the shapes in the wedge, then their distances in a loop of their own (no
+        // jump depends on a distance there, so the divisions and roots of successive shapes
+        // overlap), then sorted nearest first, ties by index (the order does not depend on
+        // the order the shapes are found in), so the columns meet the shapes nearest first.
+        // There are a handful.
+        // The wedge test a block at a time into flags (a loop over plain arrays without
+        // jumps), then the candidates from the flags.
+        let view = &scene.view;
+        let mut start = 0;
+        while start < view.k.len() {
+            let end = (start + WEDGE_BLOCK).min(view.k.len());
+            let mut out = [false; WEDGE_BLOCK];
+            let bounds = (view.x[start..end].iter())
+                .zip(&view.y[start..end])
+                .zip(&view.r[start..end]);
+            for (flag, ((&x, &y), &r)) in out.iter_mut().zip(bounds) {
+                *flag = outside(V2::new(x, y), r);
+            }
+            for (&flag, &k) in out.iter().zip(&view.k[start..end]) {
+                if !flag && scene.statics[k as usize].active {
+                    cand.push((0, k));
+                }
+            }
+            start = end;
+        }
+        for &k in &scene.movers {
+            let s = &scene.statics[k];
+            if s.visible && s.active && !outside(s.bc, s.br) {
+                cand.push((0, k as u32));
+            }
+        }
+        for item in cand.iter_mut() {
+            let s = &scene.statics[item.1 as usize];
+            item.0 = total_key(s.geom.signed_distance(o).max(0.0));
+        }
+        for i in 1..cand.len() {
+            let item = cand[i];
+            let mut j = i;
             while j > 0 && cand[j - 1] > item {
                 cand[j] = cand[j - 1];
                 j -= 1;
             }
             cand[j] = item;
-        };
-        for b in &scene.view {
-            if outside(b.c, b.r) {
-                continue;
-            }
-            let s = &scene.statics[b.k as usize];
-            if s.active {
-                insert(s, b.k);
-            }
-        }
-        for &k in &scene.movers {
-            let s = &scene.statics[k];
-            if s.visible && s.active && !outside(s.bc, s.br) {
-                insert(s, k as u32);
-            }
         }
     }
 
@@ -127,7 +149,8 @@ impl Camera {
         cols.extend(dirs.iter().map(|d| Column {
             u: d.rot(h),
             best: range,
-            hit: None,
+            colour: 0,
+            height: f64::NEG_INFINITY,
         }));
         let mut worst = range;
         for &(key, k) in &self.cand {
@@ -141,17 +164,13 @@ impl Camera {
             // (conservative by a nanometre, so the hits are the same).
             let reach = s.br + 1e-9;
             let from: FromOrigin = s.geom.from_origin(o);
-            let mut hit_any = false;
-            for col in cols.iter_mut() {
-                if dmin >= col.best || rel.cross(col.u).abs() > reach {
-                    continue;
-                }
-                if let Some(t) = from.ray(col.u, col.best) {
-                    col.best = t;
-                    col.hit = Some((s.colour565, s.height));
-                    hit_any = true;
-                }
-            }
+            let hit = (s.colour565, s.height);
+            // One loop per shape kind, so the cast's kind is not dispatched per column.
+            let hit_any = match from {
+                FromOrigin::Segment { .. } => lower_cols(cols, dmin, rel, reach, hit, &from),
+                FromOrigin::Circle { .. } => lower_cols(cols, dmin, rel, reach, hit, &from),
+                FromOrigin::Box { .. } => lower_cols(cols, dmin, rel, reach, hit, &from),
+            };
             if hit_any {
                 worst = cols.iter().fold(f64::NEG_INFINITY, |m, c| m.max(c.best));
             }
@@ -163,13 +182,15 @@ impl Camera {
                     && t < col.best
                 {
                     col.best = t;
-                    col.hit = Some((rgb565(EPUCK_COLOUR), 0.05));
+                    col.colour = rgb565(EPUCK_COLOUR);
+                    col.height = 0.05;
                 }
             }
         }
     }
 
-    /// A `width × height` RGB565 image of `scene` seen by robot 0's camera over `fov`.
+    /// A `width × height` RGB565 image of `scene` seen by robot 0's camera over `fov`, into
+    /// `out` (cleared first; its allocation is reused).
     pub(crate) fn image(
         &mut self,
         scene: &Scene,
@@ -177,10 +198,12 @@ impl Camera {
         floor: u16,
         sky: u16,
         (width, height, fov): (u16, u16, f32),
-    ) -> Vec<u16> {
+        out: &mut Vec<u16>,
+    ) {
+        out.clear();
         let n = usize::from(width) * usize::from(height);
         if n == 0 {
-            return Vec::new();
+            return;
         }
         let dirs = self.dirs(width, fov);
         let rb = &scene.robots[0];
@@ -214,24 +237,101 @@ impl Camera {
         for (col, d) in self.cols.iter_mut().zip(&dirs) {
             col.best *= d.x;
         }
-        let mut img = vec![0u16; n];
-        for (line, &(slope, floor_at)) in img.chunks_exact_mut(usize::from(width)).zip(&self.rows.3)
-        {
-            for (px, col) in line.iter_mut().zip(&self.cols) {
+        out.reserve(n);
+        for &(slope, floor_at) in &self.rows.3 {
+            // What a row sees where neither the floor before the hit nor the hit is.
+            let beyond = if slope < 0.0 { floor } else { sky };
+            out.extend(self.cols.iter().map(|col| {
                 let fwd = col.best;
-                let (c, ht) = col.hit.unwrap_or((0, f64::NEG_INFINITY));
-                *px = if floor_at < fwd {
+                if floor_at < fwd {
                     floor
-                } else if cam_h + fwd * slope <= ht {
-                    c
-                } else if slope < 0.0 {
-                    floor
+                } else if cam_h + fwd * slope <= col.height {
+                    col.colour
                 } else {
-                    sky
-                };
-            }
+                    beyond
+                }
+            }));
         }
         self.dirs.2 = dirs;
-        img
+    }
+}
+
+/// Lower every column of `cols` that the shape `from` hits nearer than its best to that hit,
+/// with the shape's `(colour, height)`; whether any was. A column is skipped when the
+/// shape's lower bound `dmin` cannot beat its best, or when its line passes beside the
+/// shape's bounding circle (centre `rel` from the origin, radius `reach`).
+#[inline(always)]
+fn lower_cols(
+    cols: &mut [Column],
+    dmin: f64,
+    rel: V2,
+    reach: f64,
+    (colour, height): (u16, f64),
+    from: &FromOrigin,
+) -> bool {
+    let mut hit_any = false;
+    for col in cols.iter_mut() {
+        if dmin >= col.best || rel.cross(col.u).abs() > reach {
+            continue;
+        }
+        if let Some(t) = from.ray(col.u, col.best) {
+            col.best = t;
+            col.colour = colour;
+            col.height = height;
+            hit_any = true;
+        }
+    }
+    hit_any
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::physics::Physics;
+    use crate::scene::{Robot, fixed_statics};
+    use crate::world::World;
+    use rand::{RngExt, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// The candidates are exactly the active visible statics whose bounding circle a plain
+    /// scan finds in the wedge (more of them than one block of the test), nearest first.
+    #[test]
+    fn candidates_are_a_plain_scan_of_the_wedge() {
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        for name in ["world1", "world2"] {
+            let world = World::builtin(name).expect("a built-in world");
+            let mut scene = Scene {
+                statics: fixed_statics(&world, Physics::Kinematic).0,
+                robots: vec![Robot::new(V2::default(), 0.0)],
+                ..Scene::default()
+            };
+            // Some doors closed, some open.
+            for s in scene.statics.iter_mut().step_by(3) {
+                s.active = !s.active;
+            }
+            scene.index_statics();
+            assert!(scene.view.k.len() > WEDGE_BLOCK, "{name}");
+            let mut cam = Camera::default();
+            for _ in 0..2000 {
+                let o = V2::new(rng.random_range(-0.5..3.5), rng.random_range(-0.5..1.5));
+                let h = V2::from_angle(rng.random_range(-3.2..3.2));
+                let half = rng.random_range(0.05..1.6);
+                cam.edges.0 = None;
+                cam.gather(&scene, o, h, (half, half.to_bits() as u32));
+                let (l, r) = (V2::from_angle(half), V2::from_angle(-half));
+                let (nl, nr) = (l.rot(h).perp(), r.rot(h).perp());
+                let mut want: Vec<(i64, u32)> = (scene.statics.iter().enumerate())
+                    .filter(|(_, s)| {
+                        let rel = s.bc - o;
+                        let (r, c) = (s.br, half < 1.5);
+                        let out = c && (rel.dot(h) < -r || rel.dot(nl) > r || rel.dot(nr) < -r);
+                        s.visible && s.active && !s.moving && !out
+                    })
+                    .map(|(k, s)| (total_key(s.geom.signed_distance(o).max(0.0)), k as u32))
+                    .collect();
+                want.sort();
+                assert_eq!(cam.cand, want, "{name} {o:?} {h:?} {half}");
+            }
+        }
     }
 }

@@ -19,7 +19,7 @@ use crate::contacts::PEN_TOL;
 use crate::controller::{Mission, WanderAvoid};
 use crate::geom::{Geom, V2};
 use crate::ir::{IrNoise, ray_dirs};
-use crate::kinematics::Arc;
+use crate::kinematics::ArcCache;
 #[cfg(feature = "rapier")]
 use crate::physics::Physics;
 #[cfg(feature = "rapier")]
@@ -70,6 +70,8 @@ pub struct Sim {
     ir_cache: Option<(u64, [u16; 8])>,
     ir_dirs: Vec<(V2, V2)>,
     camera: Camera,
+    /// The arcs of the wheel speeds seen so far (all robots share one unit).
+    arcs: ArcCache,
     sup: Supervisor,
     /// The rapier world of this run (rapier backend only).
     #[cfg(feature = "rapier")]
@@ -107,6 +109,7 @@ impl Sim {
             ir_cache: None,
             ir_dirs: ray_dirs(rays, cfg.ir_aperture_rad),
             camera: Camera::default(),
+            arcs: ArcCache::default(),
             sup: Supervisor::default(),
             #[cfg(feature = "rapier")]
             rapier: None,
@@ -396,7 +399,7 @@ impl Sim {
             return;
         }
         rb.wheels = (l, r);
-        rb.arc = Arc::new(l, r, self.cfg.speed_unit.rad_per_unit());
+        rb.arc = self.arcs.get(l, r, self.cfg.speed_unit.rad_per_unit());
     }
 
     fn substep(&mut self) {
@@ -589,10 +592,17 @@ impl Body for Sim {
     }
 
     fn camera(&mut self, width: u16, height: u16, fov_rad: f32) -> Vec<u16> {
+        let mut img = Vec::new();
+        self.camera_into(width, height, fov_rad, &mut img);
+        img
+    }
+
+    fn camera_into(&mut self, width: u16, height: u16, fov_rad: f32, out: &mut Vec<u16>) {
         let floor = rgb565(self.world.floor_colour);
         let sky = rgb565(self.world.sky_colour);
+        let view = (width, height, fov_rad);
         self.camera
-            .image(&self.scene, &self.cfg, floor, sky, (width, height, fov_rad))
+            .image(&self.scene, &self.cfg, floor, sky, view, out);
     }
 
     fn steps(&self) -> [i32; 2] {
@@ -615,5 +625,20 @@ mod tests {
         assert_eq!(rgb565([255, 0, 0]), 0xF800);
         assert_eq!(rgb565([0, 255, 0]), 0x07E0);
         assert_eq!(SUBSTEP * SUBSTEPS_PER_TICK as u32, CONTROL_PERIOD);
+    }
+
+    /// `camera_into` clears a used buffer and fills it with exactly `camera`'s image.
+    #[test]
+    fn camera_into_reuses_a_buffer() {
+        let world = World::builtin("world2").expect("a built-in world");
+        let mut a = Sim::new(&world, 3);
+        let mut b = Sim::new(&world, 3);
+        let mut buf = vec![7u16; 100];
+        for (w, h, fov) in [(15, 3, 0.3), (4, 2, 1.2), (0, 3, 0.3), (15, 3, 0.3)] {
+            b.camera_into(w, h, fov, &mut buf);
+            assert_eq!(buf, a.camera(w, h, fov));
+            a.advance(CONTROL_PERIOD);
+            b.advance(CONTROL_PERIOD);
+        }
     }
 }
