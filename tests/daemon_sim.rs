@@ -10,8 +10,8 @@ use epuckd::config::Config;
 use epuckd::config::daemon::MissedTick;
 use epuckd::daemon::notify::Notifier;
 use epuckd::daemon::pilot::AnyPilot;
-use epuckd::daemon::shared_body::SharedBody;
 use epuckd::daemon::sim_arena::SimArena;
+use epuckd::virtual_robot::SharedBody;
 
 use epuckd::daemon::{Daemon, LoopSettings, Outcome, RunLimits, RunStarts, SystemKind};
 use tokio::sync::mpsc;
@@ -46,7 +46,7 @@ fn sie_pilot(dir: &std::path::Path, seed: u64) -> AnyPilot {
 async fn sie_direct_finds_the_target_in_the_pen() {
     let dir = tempfile::tempdir().unwrap();
     let world = World::builtin("pen").unwrap();
-    let body = SharedBody::new(Sim::new(&world, 3), 1.0);
+    let body = SharedBody::new(Sim::new(&world, 3));
     let arena = SimArena::new(body.clone(), 0);
     let (_tx, mut rx) = mpsc::unbounded_channel();
     let mut d = Daemon::new(

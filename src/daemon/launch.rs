@@ -21,7 +21,6 @@ use super::io::Pilot;
 use super::notify::Notifier;
 use super::pilot::{AnyPilot, PilotError};
 use super::session_io::SessionIo;
-use super::shared_body::SharedBody;
 use super::signals;
 use super::sim_arena::SimArena;
 use super::state::{self, LearnedState, StateError};
@@ -33,6 +32,7 @@ use crate::observe::{
 };
 use crate::record::Sinks;
 use crate::runs::RunLimits;
+use crate::virtual_robot::SharedBody;
 
 /// A hook that wraps the virtual robot's end of each new loopback stream (tests: fault
 /// injection, recording the bytes the robot receives).
@@ -484,7 +484,7 @@ async fn sim_robot(
         speed_limit: target.model.speed_limit(),
         ..config.sim
     };
-    let body = SharedBody::new(Sim::with_config(&world, d.seed, sim_cfg), target.speed);
+    let body = SharedBody::with_speed(Sim::with_config(&world, d.seed, sim_cfg), target.speed);
     let arena = SimArena::new(body.clone(), first_run - 1);
     let robot = virtual_robot::shared(VirtualRobot::new(
         body,

@@ -14,7 +14,6 @@ pub mod launch;
 pub mod notify;
 pub mod pilot;
 pub mod session_io;
-pub mod shared_body;
 pub mod signals;
 pub mod sim_arena;
 pub mod state;

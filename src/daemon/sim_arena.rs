@@ -9,7 +9,7 @@ use epuck_sim::{Body, Sim};
 use crate::observe::{ArenaPose, Planar};
 
 use super::engine::Arena;
-use super::shared_body::SharedBody;
+use crate::virtual_robot::SharedBody;
 
 /// A [`Sim`] shared with the virtual robot, numbered by run.
 #[derive(Debug, Clone)]

@@ -17,7 +17,7 @@ mod plain_body;
 
 use std::collections::VecDeque;
 use std::io;
-use std::sync::{Arc, Mutex};
+use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 use std::time::Duration;
 
 use bytes::BytesMut;
@@ -346,26 +346,50 @@ where
     })
 }
 
-/// A body behind a mutex, so that a test can look at it while a virtual robot drives it.
-#[derive(Debug, Default)]
-pub struct SharedBody<B>(pub Arc<Mutex<B>>);
+/// A [`Body`] behind an `Arc<Mutex<_>>`; every clone is the same body. A virtual robot drives
+/// it from the wire while the daemon's run bookkeeping (or a test) reads its clock, looks at it
+/// and re-places everything between runs.
+///
+/// `speed` scales the time the body is advanced by: at `--speed 10` the loop ticks every
+/// 19.2 ms of real time and the body advances 192 ms per tick.
+#[derive(Debug)]
+pub struct SharedBody<B> {
+    inner: Arc<Mutex<B>>,
+    speed: f64,
+}
 
 impl<B> Clone for SharedBody<B> {
     fn clone(&self) -> Self {
-        SharedBody(self.0.clone())
+        SharedBody {
+            inner: Arc::clone(&self.inner),
+            speed: self.speed,
+        }
     }
 }
 
 impl<B> SharedBody<B> {
-    /// Share `body`.
+    /// Share `body`, advanced by the time it is given.
     pub fn new(body: B) -> Self {
-        SharedBody(Arc::new(Mutex::new(body)))
+        SharedBody::with_speed(body, 1.0)
+    }
+
+    /// Share `body`, advanced `speed` times faster than the time it is given.
+    pub fn with_speed(body: B, speed: f64) -> Self {
+        SharedBody {
+            inner: Arc::new(Mutex::new(body)),
+            speed,
+        }
+    }
+
+    /// Lock the body (a poisoned lock is still usable: the body has no invariants a panic
+    /// elsewhere could break halfway).
+    pub fn lock(&self) -> MutexGuard<'_, B> {
+        self.inner.lock().unwrap_or_else(PoisonError::into_inner)
     }
 
     /// Run `f` on the body.
     pub fn with<R>(&self, f: impl FnOnce(&mut B) -> R) -> R {
-        let mut g = self.0.lock().unwrap_or_else(|e| e.into_inner());
-        f(&mut g)
+        f(&mut self.lock())
     }
 }
 
@@ -374,6 +398,11 @@ impl<B: Body> Body for SharedBody<B> {
         self.with(|b| b.set_wheel_speeds(left, right));
     }
     fn advance(&mut self, dt: Duration) {
+        let dt = if self.speed == 1.0 {
+            dt
+        } else {
+            dt.mul_f64(self.speed)
+        };
         self.with(|b| b.advance(dt));
     }
     fn sim_time(&self) -> Duration {
@@ -396,5 +425,44 @@ impl<B: Body> Body for SharedBody<B> {
     }
     fn set_steps(&mut self, left: i32, right: i32) {
         self.with(|b| b.set_steps(left, right));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Debug, Default)]
+    struct Clock(Duration);
+
+    impl Body for Clock {
+        fn set_wheel_speeds(&mut self, _: i16, _: i16) {}
+        fn advance(&mut self, dt: Duration) {
+            self.0 += dt;
+        }
+        fn sim_time(&self) -> Duration {
+            self.0
+        }
+        fn proximity(&mut self) -> [u16; 8] {
+            [0; 8]
+        }
+        fn ambient(&mut self) -> [u16; 8] {
+            [0; 8]
+        }
+        fn camera(&mut self, _: u16, _: u16, _: f32) -> Vec<u16> {
+            Vec::new()
+        }
+        fn steps(&self) -> [i32; 2] {
+            [0; 2]
+        }
+        fn set_steps(&mut self, _: i32, _: i32) {}
+    }
+
+    #[test]
+    fn clones_share_one_body_and_speed_scales_time() {
+        let mut a = SharedBody::with_speed(Clock::default(), 10.0);
+        let b = a.clone();
+        a.advance(Duration::from_millis(192) / 10);
+        assert_eq!(b.sim_time(), Duration::from_millis(192));
     }
 }
