@@ -125,15 +125,8 @@ impl Camera {
             let s = &scene.statics[item.1 as usize];
             item.0 = total_key(s.geom.signed_distance(o).max(0.0));
         }
-        for i in 1..cand.len() {
-            let item = cand[i];
-            let mut j = i;
-            while j > 0 && cand[j - 1] > item {
-                cand[j] = cand[j - 1];
-                j -= 1;
-            }
-            cand[j] = item;
-        }
+        // The keys are unique (the index breaks ties), so any sort gives this order.
+        cand.sort_unstable();
     }
 
     /// Cast the columns `dirs` (camera frame) from `o` with heading `h` against the
